@@ -1,0 +1,1 @@
+"""crane_sim: railway crane leveling simulator (plant model, plant and recorder nodes)."""

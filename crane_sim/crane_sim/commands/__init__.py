@@ -1,0 +1,10 @@
+"""Sub-commands of ``crane-sim``.
+
+Each module here defines ``register(subparsers)`` that adds one sub-command
+and sets ``func=callable(args) -> int`` on it. Add the module name to
+``COMMANDS`` to make it available.
+"""
+
+COMMANDS: tuple[str, ...] = (
+    "track",
+)

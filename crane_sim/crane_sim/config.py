@@ -1,0 +1,143 @@
+"""Loading and validating user files (scenario, vehicle, params).
+
+Every error is a :class:`ConfigError` whose one-line message names the file,
+the key (dotted path) and the rule that was broken, e.g.::
+
+    config/scenarios/bad.yaml: track.segments[2].radius: must be > 0 (got -240)
+
+The command line turns it into exit code 2 with that line and no traceback.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A user input broke a rule. ``str(err)`` is the one-line message."""
+
+    def __init__(self, file: str | Path, key: str, rule: str):
+        self.file = str(file)
+        self.key = key
+        self.rule = rule
+        super().__init__(f"{self.file}: {key or '<top>'}: {rule}")
+
+
+def load_yaml_mapping(path: str | Path) -> dict:
+    """Read a YAML file whose top level must be a mapping."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(path, "", "file not found")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(path, "", f"cannot be read ({exc.__class__.__name__})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(path, "", f"YAML syntax error{where}") from None
+    if data is None:
+        raise ConfigError(path, "", "file is empty")
+    if not isinstance(data, dict):
+        raise ConfigError(path, "", f"top level must be a mapping (got {type(data).__name__})")
+    return data
+
+
+class Section:
+    """A mapping being validated, remembering its file and dotted key path.
+
+    Typical use::
+
+        sec = Section(data, file)
+        gauge = sec.number("gauge", gt=0)
+        seg = sec.section("track")
+        sec.done()   # rejects unknown keys
+    """
+
+    def __init__(self, data: Any, file: str | Path, path: str = ""):
+        self.file = str(file)
+        self.path = path
+        if not isinstance(data, Mapping):
+            raise ConfigError(self.file, path, f"must be a mapping (got {type(data).__name__})")
+        self.data = data
+        self._used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def error(self, name: str, rule: str) -> ConfigError:
+        return ConfigError(self.file, self.key(name), rule)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default: Any = ...) -> Any:
+        self._used.add(name)
+        if name not in self.data:
+            if default is ...:
+                raise self.error(name, "missing required key")
+            return default
+        return self.data[name]
+
+    def number(self, name: str, default: Any = ..., *, gt: float | None = None,
+               ge: float | None = None, lt: float | None = None,
+               le: float | None = None) -> float:
+        """A finite real number within the given bounds."""
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(name, f"must be a number (got {type(value).__name__} {value!r})")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.error(name, f"must be finite (got {value})")
+        for bound, ok, text in ((gt, lambda b: value > b, ">"), (ge, lambda b: value >= b, ">="),
+                                (lt, lambda b: value < b, "<"), (le, lambda b: value <= b, "<=")):
+            if bound is not None and not ok(bound):
+                raise self.error(name, f"must be {text} {bound:g} (got {value:g})")
+        return value
+
+    def integer(self, name: str, default: Any = ..., *, ge: int | None = None,
+                le: int | None = None) -> int:
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(name, f"must be an integer (got {type(value).__name__} {value!r})")
+        if ge is not None and value < ge:
+            raise self.error(name, f"must be >= {ge} (got {value})")
+        if le is not None and value > le:
+            raise self.error(name, f"must be <= {le} (got {value})")
+        return value
+
+    def boolean(self, name: str, default: Any = ...) -> bool:
+        value = self.raw(name, default)
+        if not isinstance(value, bool):
+            raise self.error(name, f"must be true or false (got {value!r})")
+        return value
+
+    def string(self, name: str, default: Any = ..., *, choices: Iterable[str] | None = None) -> str:
+        value = self.raw(name, default)
+        if not isinstance(value, str):
+            raise self.error(name, f"must be a string (got {type(value).__name__} {value!r})")
+        if choices is not None and value not in choices:
+            raise self.error(name, f"must be one of {', '.join(sorted(choices))} (got {value!r})")
+        return value
+
+    def section(self, name: str, default: Any = ...) -> "Section":
+        value = self.raw(name, default)
+        return Section(value, self.file, self.key(name))
+
+    def sections(self, name: str) -> list["Section"]:
+        """A non-empty list of mappings."""
+        value = self.raw(name)
+        if not isinstance(value, list) or not value:
+            raise self.error(name, f"must be a non-empty list (got {type(value).__name__})")
+        return [Section(item, self.file, f"{self.key(name)}[{i}]") for i, item in enumerate(value)]
+
+    def done(self) -> None:
+        """Reject keys nobody asked for (typos must not pass silently)."""
+        unknown = sorted(set(self.data) - self._used)
+        if unknown:
+            raise self.error(str(unknown[0]), "unknown key")
