@@ -1,0 +1,1 @@
+"""crane_leveling: the leveling law (ROS-free) and the controller node."""

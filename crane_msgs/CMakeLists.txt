@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.16)
+project(crane_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Inclinometer.msg"
+  "msg/LinkageAngle.msg"
+  "msg/CylinderSetpoint.msg"
+  "msg/CraneState.msg"
+  "msg/TrackProfile.msg"
+  "msg/LevelingStatus.msg"
+  DEPENDENCIES std_msgs builtin_interfaces
+)
+
+# The ROS 2 PyPI wheels were built on a farm whose prefix was /opt/python/cp3XX-cp3XX/...; their
+# CMake exports still name include directories there. CMake refuses to generate when an imported
+# target names a missing include directory, so drop the entries that do not exist on this machine.
+# A no-op against a regular ROS install, where every exported directory exists.
+function(crane_msgs_drop_missing_include_dirs)
+  get_property(_targets DIRECTORY PROPERTY IMPORTED_TARGETS)
+  foreach(_dir IN LISTS ARGN)
+    get_property(_more DIRECTORY "${_dir}" PROPERTY IMPORTED_TARGETS)
+    list(APPEND _targets ${_more})
+  endforeach()
+  list(REMOVE_DUPLICATES _targets)
+  foreach(_target IN LISTS _targets)
+    get_target_property(_incs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
+    if(_incs)
+      set(_kept)
+      foreach(_inc IN LISTS _incs)
+        if(_inc MATCHES "^\\$<" OR EXISTS "${_inc}")
+          list(APPEND _kept "${_inc}")
+        endif()
+      endforeach()
+      set_target_properties(${_target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_kept}")
+    endif()
+  endforeach()
+endfunction()
+crane_msgs_drop_missing_include_dirs()
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
