@@ -1,0 +1,348 @@
+"""The leveling law, ROS-free: the paper's discontinuous predictive law (98)-(110) and its fallbacks.
+
+Signs follow crane_msgs (REP-103): ``roll`` (alpha1, inclinometer) is the chassis roll against
+the horizontal, + left side up; ``linkage_angle`` (alpha2) is the chassis roll relative to the
+front arc plate, same sense; chassis roll = arc plate roll + linkage angle. A retraction d > 0
+rotates the chassis left side up relative to the plates (gamma > 0), gamma = asin(d / h_g) (75).
+
+Timing (one call of :meth:`LevelingLaw.update` per sensor sample, period ts):
+the samples stamped t0, t0+ts, t0+2ts, t0+3ts predict the sensor values at t0+4ts by the cubic
+extrapolation (100)-(101); the wanted gamma there is linkage - roll (102), the target retraction
+d = h_g sin(gamma) (103); the plant ramps d linearly from the previous target (its value at
+t0+3ts) to the new one over (t0+3ts, t0+4ts) (104), at the rate (105). So the setpoint computed
+on the sample stamped t0+3ts has ``stamp = t0+4ts`` and ``sample_stamp = t0+3ts``.
+
+Fallbacks (each counted in :attr:`LevelingLaw.counters`, see docs/controller.md): whenever the
+law cannot be evaluated on four regular samples the setpoint *holds* the previous target
+(rate 0, mode FAULT); the cubic is never evaluated across a gap or on irregular stamps.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field, fields, replace
+from typing import Deque, Optional
+
+LAWS = ("paper", "pid", "none")
+
+MODE_ACTIVE = "ACTIVE"
+MODE_LOCKED = "LOCKED"
+MODE_FAULT = "FAULT"
+
+
+def extrapolate_cubic(x0: float, x1: float, x2: float, x3: float) -> float:
+    """Value at t0+4ts of the cubic through four equally spaced samples at t0..t0+3ts, (100)-(101).
+
+    Newton's backward differences of order <= 3 (the fourth difference set to zero):
+    exact for any polynomial of degree <= 3 in t.
+    """
+    return -x0 + 4.0 * x1 - 6.0 * x2 + 4.0 * x3
+
+
+def h_g_from_arc_plate(arc_radius: float, piston_length: float, h0: float) -> float:
+    """Lever arm h_g (m) of the leveling cylinder, eqs. (73)-(74).
+
+    theta0 = asin(L_g / (2 R_arc)), h_g = R_arc cos(theta0) + h0.
+    arc_radius R_arc (m) > 0, piston_length L_g (m) in (0, 2 R_arc], h0 (m).
+    """
+    if not (arc_radius > 0 and math.isfinite(arc_radius)):
+        raise ValueError(f"arc_radius: must be finite and > 0 (got {arc_radius})")
+    if not (0 < piston_length <= 2 * arc_radius):
+        raise ValueError(f"piston_length: must be in (0, 2*arc_radius] (got {piston_length})")
+    if not math.isfinite(h0):
+        raise ValueError(f"h0: must be finite (got {h0})")
+    theta0 = math.asin(piston_length / (2.0 * arc_radius))
+    h_g = arc_radius * math.cos(theta0) + h0
+    if h_g <= 0:
+        raise ValueError(f"h0: gives h_g = {h_g} <= 0")
+    return h_g
+
+
+@dataclass(frozen=True)
+class SensorSample:
+    """One paired sensor sample.
+
+    stamp: sample time (s); roll: inclinometer roll alpha1 (rad, + left side up);
+    pitch: inclinometer pitch (rad, + nose down; not used by the laws);
+    linkage_angle: alpha2, chassis roll relative to the front arc plate (rad, + left side up).
+    """
+
+    stamp: float
+    roll: float
+    pitch: float
+    linkage_angle: float
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """The cylinder command computed from one sample.
+
+    stamp: time at which the target applies = sample_stamp + ts (s); sample_stamp: the sample (s);
+    retraction: target d at ``stamp`` (m), after clipping; retraction_rate: (d_target - d_previous
+    target) / ts (m/s); locked: locking cylinder holds d = 0, gamma = 0; gamma: asin(d / h_g) (rad);
+    clipped: the stroke or rate limit cut the wanted d; mode: 'ACTIVE' | 'LOCKED' | 'FAULT';
+    predicted_roll / predicted_linkage_angle: extrapolated values at ``stamp`` (rad; NaN when the
+    law did not predict); detail: human-readable reason.
+    """
+
+    stamp: float
+    sample_stamp: float
+    retraction: float
+    retraction_rate: float
+    locked: bool
+    gamma: float
+    clipped: bool
+    mode: str
+    predicted_roll: float
+    predicted_linkage_angle: float
+    detail: str
+
+
+@dataclass
+class LevelingCounters:
+    """Cumulative counters since start (or :meth:`LevelingLaw.reset`), as in LevelingStatus.
+
+    samples_received: every sample given to update(); missed_samples: samples that never came
+    (stamp gaps of k*ts count k-1, plus mark_missing() calls); invalid_samples: non-finite values
+    or duplicate / backward stamps; stale_samples: samples older than stale_timeout on receipt;
+    clipped_count: setpoints cut by a limit; fallback_count: setpoints that came from a fallback
+    (hold) instead of the law.
+    """
+
+    samples_received: int = 0
+    missed_samples: int = 0
+    invalid_samples: int = 0
+    stale_samples: int = 0
+    clipped_count: int = 0
+    fallback_count: int = 0
+
+
+@dataclass(frozen=True)
+class LevelingParams:
+    """Parameters of the leveling law (SI units). Validation raises ValueError naming field and rule.
+
+    ts: sampling period (s), paper 0.04. h_g: cylinder lever arm (m), (74); default 1.0 is
+    ASSUMED (the paper gives no dimensions). stroke_limit: max |d| (m), ASSUMED 0.15, < h_g.
+    rate_limit: max |d'| (m/s), ASSUMED 0.05. enabled: leveling on; off locks (109)-(110).
+    law: 'paper' | 'pid' | 'none' ('none' keeps the cylinders locked).
+    pid_kp (-), pid_ki (1/s), pid_kd (s): gains of the PID on the roll (see pid.py).
+    stale_timeout: a sample older than this on receipt (now - stamp, s) is stale; 0 disables.
+    spacing_tolerance: accepted |stamp spacing - k ts| as a fraction of ts, in (0, 0.5).
+    """
+
+    ts: float = 0.04
+    h_g: float = 1.0
+    stroke_limit: float = 0.15
+    rate_limit: float = 0.05
+    enabled: bool = True
+    law: str = "paper"
+    pid_kp: float = 0.2
+    pid_ki: float = 10.0
+    pid_kd: float = 0.002
+    stale_timeout: float = 0.1
+    spacing_tolerance: float = 0.1
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "enabled":
+                if not isinstance(value, bool):
+                    raise ValueError(f"enabled: must be a bool (got {value!r})")
+            elif f.name == "law":
+                if value not in LAWS:
+                    raise ValueError(f"law: must be one of {', '.join(LAWS)} (got {value!r})")
+            elif isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise ValueError(f"{f.name}: must be a finite number (got {value!r})")
+        positive = ("ts", "h_g", "stroke_limit", "rate_limit")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name}: must be > 0 (got {getattr(self, name)})")
+        if self.stroke_limit >= self.h_g:
+            raise ValueError(f"stroke_limit: must be < h_g = {self.h_g} (got {self.stroke_limit})")
+        for name in ("pid_kp", "pid_ki", "pid_kd", "stale_timeout"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be >= 0 (got {getattr(self, name)})")
+        if not 0 < self.spacing_tolerance < 0.5:
+            raise ValueError(f"spacing_tolerance: must be in (0, 0.5) (got {self.spacing_tolerance})")
+
+
+def _gamma_of(d: float, h_g: float) -> float:
+    """gamma = asin(d / h_g) (75), rad; clamped so that an h_g lowered at runtime cannot raise."""
+    return math.asin(min(max(d / h_g, -1.0), 1.0))
+
+
+def _finite(*values: float) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+
+class LevelingLaw:
+    """Stateful law: feed it samples in time order with :meth:`update`, one setpoint per sample.
+
+    State: the last regular samples (at most four), the previous target retraction d_prev (what
+    the cylinder reaches at the newest sample's time; 0 at start, the plant starts locked) and the
+    counters. The law in use is ``params.law``.
+    """
+
+    def __init__(self, params: LevelingParams):
+        self.params = params
+        self.counters = LevelingCounters()
+        self._history: Deque[SensorSample] = deque(maxlen=4)
+        self._last_stamp: Optional[float] = None  # newest stamp seen (valid or missed)
+        self._d_prev = 0.0
+
+    # --- configuration -------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget history, previous target and counters (as at start)."""
+        self.__init__(self.params)
+
+    def set_enabled(self, enabled: bool) -> None:
+        """Leveling on (law runs) or off (locked: d = 0, gamma = 0, (109)-(110)), from the next sample."""
+        self.params = replace(self.params, enabled=bool(enabled))
+
+    def configure(self, params: LevelingParams) -> None:
+        """New parameters at runtime; a change of law or ts restarts the history (counters kept)."""
+        if params.law != self.params.law or params.ts != self.params.ts:
+            self._history.clear()
+            self._last_stamp = None
+        self.params = params
+
+    @property
+    def previous_retraction(self) -> float:
+        """The last target retraction d (m): the cylinder's value at the newest sample's time."""
+        return self._d_prev
+
+    # --- per-sample ----------------------------------------------------------------------
+    def mark_missing(self, stamp: float) -> Setpoint:
+        """A sample stamped ``stamp`` (s) never arrived complete: count it missed and hold.
+
+        Used by the node when one sensor's message has no partner; the history restarts so the
+        cubic is never evaluated across the hole.
+        """
+        self.counters.missed_samples += 1
+        self._history.clear()
+        if self._last_stamp is None or stamp > self._last_stamp:
+            self._last_stamp = stamp
+        return self._hold(stamp, "sample missing (no partner message): holding")
+
+    def update(self, sample: SensorSample, now: Optional[float] = None) -> Setpoint:
+        """Setpoint for the target time sample.stamp + ts.
+
+        now: current time (s) on the same clock as the stamps, for the staleness check; None
+        skips it.
+        """
+        p = self.params
+        c = self.counters
+        c.samples_received += 1
+
+        # Invalid values: never enter the history (the hole restarts it, like a missed sample).
+        if not _finite(sample.stamp):
+            c.invalid_samples += 1
+            self._history.clear()
+            stamp = self._last_stamp + p.ts if self._last_stamp is not None else 0.0
+            return self._hold(stamp, "non-finite stamp: holding, history restarted")
+        if not _finite(sample.roll, sample.linkage_angle):
+            c.invalid_samples += 1
+            self._history.clear()
+            self._advance(sample.stamp)
+            return self._hold(sample.stamp, "non-finite roll or linkage angle: holding, history restarted")
+
+        # Spacing against the newest stamp seen.
+        gap_note = None
+        if self._last_stamp is not None:
+            spacing = sample.stamp - self._last_stamp
+            tol = p.spacing_tolerance * p.ts
+            if abs(spacing) <= tol:
+                c.invalid_samples += 1
+                return self._hold(sample.stamp, "duplicate stamp: ignored, holding")
+            if spacing < 0:
+                c.invalid_samples += 1
+                self._history.clear()
+                self._last_stamp = sample.stamp
+                self._history.append(sample)
+                return self._hold(sample.stamp, "stamp went backwards: history restarted, holding")
+            periods = round(spacing / p.ts)
+            if abs(spacing - periods * p.ts) > tol:
+                self._history.clear()
+                gap_note = f"irregular spacing {spacing:.6g} s (ts {p.ts:g} s): history restarted"
+            elif periods >= 2:
+                c.missed_samples += periods - 1
+                self._history.clear()
+                gap_note = f"{periods - 1} sample(s) missed: history restarted"
+        self._last_stamp = sample.stamp
+        self._history.append(sample)
+
+        stale = (now is not None and p.stale_timeout > 0
+                 and now - sample.stamp > p.stale_timeout)
+        if stale:
+            c.stale_samples += 1
+
+        if not p.enabled:
+            return self._locked(sample.stamp, "leveling off: locked (d = 0, gamma = 0)")
+        if p.law == "none":
+            return self._locked(sample.stamp, "law none: locked (d = 0, gamma = 0)")
+        if stale:
+            # Kept in the history (the value is right, only late), but its target time is as good as past.
+            return self._hold(sample.stamp, f"stale sample ({now - sample.stamp:.3g} s old): holding")
+        needed = 4 if p.law == "paper" else 3
+        if len(self._history) < needed:
+            why = gap_note or "start"
+            return self._hold(sample.stamp, f"{why}: fewer than {needed} regular samples: holding")
+
+        if p.law == "paper":
+            h = self._history
+            roll_pred = extrapolate_cubic(*(s.roll for s in h))
+            link_pred = extrapolate_cubic(*(s.linkage_angle for s in h))
+            gamma_wanted = link_pred - roll_pred  # (102)
+            return self._command(sample.stamp, gamma_wanted, roll_pred, link_pred, "paper law")
+        from .pid import pid_gamma_target  # local: pid.py imports this module
+        h = list(self._history)[-3:]
+        gamma_prev = _gamma_of(self._d_prev, p.h_g)
+        gamma_wanted = pid_gamma_target(gamma_prev, h[2].roll, h[1].roll, h[0].roll, p)
+        return self._command(sample.stamp, gamma_wanted, math.nan, math.nan, "pid law")
+
+    # --- helpers -------------------------------------------------------------------------
+    def _advance(self, stamp: float) -> None:
+        if self._last_stamp is None or stamp > self._last_stamp:
+            self._last_stamp = stamp
+
+    def _command(self, sample_stamp: float, gamma_wanted: float, roll_pred: float,
+                 link_pred: float, detail: str) -> Setpoint:
+        p = self.params
+        # (103); |sin| <= 1 so d_wanted is in [-h_g, h_g] even for a wild prediction.
+        d_wanted = p.h_g * math.sin(gamma_wanted)
+        d = min(max(d_wanted, -p.stroke_limit), p.stroke_limit)
+        step = p.rate_limit * p.ts
+        d = min(max(d, self._d_prev - step), self._d_prev + step)
+        clipped = abs(d - d_wanted) > 1e-15
+        notes = [detail]
+        if clipped:
+            self.counters.clipped_count += 1
+            notes.append(f"clipped (wanted d = {d_wanted:.6g} m)")
+        rate = (d - self._d_prev) / p.ts  # (105)
+        self._d_prev = d
+        return Setpoint(sample_stamp + p.ts, sample_stamp, d, rate, False,
+                        _gamma_of(d, p.h_g), clipped, MODE_ACTIVE, roll_pred, link_pred,
+                        "; ".join(notes))
+
+    def _hold(self, sample_stamp: float, detail: str) -> Setpoint:
+        self.counters.fallback_count += 1
+        if not self.params.enabled or self.params.law == "none":
+            # Faults while off: stay locked, the fault is still counted and reported.
+            self._d_prev = 0.0
+            return Setpoint(sample_stamp + self.params.ts, sample_stamp, 0.0, 0.0, True, 0.0,
+                            False, MODE_LOCKED, math.nan, math.nan, detail + " (locked)")
+        d = self._d_prev
+        return Setpoint(sample_stamp + self.params.ts, sample_stamp, d, 0.0, False,
+                        _gamma_of(d, self.params.h_g), False, MODE_FAULT, math.nan, math.nan,
+                        detail)
+
+    def _locked(self, sample_stamp: float, detail: str) -> Setpoint:
+        self._d_prev = 0.0  # (109): the locking cylinder holds d = 0
+        return Setpoint(sample_stamp + self.params.ts, sample_stamp, 0.0, 0.0, True, 0.0, False,
+                        MODE_LOCKED, math.nan, math.nan, detail)
+
+
+def make_law(params: LevelingParams) -> LevelingLaw:
+    """The law object for ``params`` (``params.law`` selects paper / pid / none)."""
+    return LevelingLaw(params)
