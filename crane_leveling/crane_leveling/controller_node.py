@@ -1,0 +1,305 @@
+"""ROS 2 node of the leveling controller: ``ros2 run crane_leveling controller``.
+
+Subscribes (sensor-data QoS) ``/crane/inclinometer`` (crane_msgs/Inclinometer) and
+``/crane/linkage_angle`` (crane_msgs/LinkageAngle), pairs them by exact header.stamp, runs the
+ROS-free law (law.py) once per paired sample and publishes (reliable, depth 10)
+``/crane/cylinder_setpoint`` (header.stamp = sample stamp + ts, sample_stamp = the sample) and
+``/crane/leveling_status`` (header.stamp = the sample).
+
+Pairing: a message waits in a small buffer for its partner. It counts as a missed sample (and a
+hold setpoint is still published for it, so a lockstep plant is never left waiting) when a
+complete pair with a later stamp is processed, or when it has waited ``pair_timeout`` seconds of
+wall time (steady clock: under use_sim_time a lockstep plant stops the sim clock while waiting).
+
+Parameters are declared with descriptions and ranges, load from a params file
+(config/controller.params.yaml) and may change at runtime; ``leveling_enabled`` locks / unlocks
+from the next sample; a change of ``law`` or ``ts`` restarts the sample history.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Dict, Optional, Tuple
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, qos_profile_sensor_data
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from builtin_interfaces.msg import Time as TimeMsg
+
+from crane_msgs.msg import CylinderSetpoint, Inclinometer, LevelingStatus, LinkageAngle
+
+from .law import LAWS, LevelingParams, SensorSample, Setpoint, h_g_from_arc_plate, make_law
+
+NODE_NAME = "leveling_controller"
+MODE_CODES = {"ACTIVE": LevelingStatus.ACTIVE, "LOCKED": LevelingStatus.LOCKED,
+              "FAULT": LevelingStatus.FAULT}
+
+# name -> (default, description, (min, max) or None). Defaults marked ASSUMED are placeholders
+# until the vehicle file gives the NS1600A values.
+_DEFAULTS = LevelingParams()
+FLOAT_PARAMS = {
+    "ts": (_DEFAULTS.ts, "Sampling period ts (s) of the law; the paper uses 0.04.", (0.001, 1.0)),
+    "h_g": (_DEFAULTS.h_g, "Cylinder lever arm h_g (m), eq. (74); ASSUMED 1.0 unless the vehicle "
+            "file gives it.", (0.05, 10.0)),
+    "stroke_limit": (_DEFAULTS.stroke_limit, "Max |retraction| (m), must be < h_g; ASSUMED 0.15.",
+                     (0.001, 5.0)),
+    "rate_limit": (_DEFAULTS.rate_limit, "Max |retraction rate| (m/s); ASSUMED 0.05.",
+                   (0.0001, 10.0)),
+    "pid_kp": (_DEFAULTS.pid_kp, "PID law: proportional gain (rad/rad).", (0.0, 100.0)),
+    "pid_ki": (_DEFAULTS.pid_ki, "PID law: integral gain (1/s).", (0.0, 1000.0)),
+    "pid_kd": (_DEFAULTS.pid_kd, "PID law: derivative gain (s).", (0.0, 10.0)),
+    "stale_timeout": (_DEFAULTS.stale_timeout, "A sample older than this (s, node clock minus "
+                      "stamp) on receipt is stale: hold. 0 disables.", (0.0, 60.0)),
+    "spacing_tolerance": (_DEFAULTS.spacing_tolerance, "Accepted deviation of the stamp spacing "
+                          "from k*ts, as a fraction of ts.", (0.01, 0.49)),
+    "pair_timeout": (0.08, "Wall time (s) a sensor message waits for its partner before the "
+                     "sample counts as missed.", (0.001, 10.0)),
+}
+
+
+def _stamp_ns(stamp: TimeMsg) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _time_msg(ns: int) -> TimeMsg:
+    return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def read_vehicle_leveling(path: str) -> Tuple[Dict[str, float], list]:
+    """Leveling values from a vehicle YAML file, read defensively.
+
+    Keys read (all optional, SI): ``dynamics.leveling.h_g`` (m), or else ``arc_radius``,
+    ``piston_length`` and ``h0`` (m) from which h_g follows by (73)-(74);
+    ``dynamics.leveling.stroke_limit`` (m) and ``dynamics.leveling.rate_limit`` (m/s).
+    Returns (values found, warnings); never raises for a bad file.
+    """
+    import yaml  # only needed with a vehicle file
+
+    warnings = []
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        return {}, [f"vehicle_file {path}: cannot be read ({exc.__class__.__name__}); using parameters"]
+    section = data.get("dynamics", {}) if isinstance(data, dict) else None
+    section = section.get("leveling") if isinstance(section, dict) else None
+    if not isinstance(section, dict):
+        return {}, [f"vehicle_file {path}: no dynamics.leveling mapping; using parameters"]
+
+    def number(key):
+        value = section.get(key)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            warnings.append(f"vehicle_file {path}: dynamics.leveling.{key} is not a finite number; ignored")
+            return None
+        return float(value)
+
+    found = {}
+    if number("h_g") is not None:
+        found["h_g"] = number("h_g")
+    elif all(number(k) is not None for k in ("arc_radius", "piston_length", "h0")):
+        try:
+            found["h_g"] = h_g_from_arc_plate(number("arc_radius"), number("piston_length"),
+                                              number("h0"))
+        except ValueError as exc:
+            warnings.append(f"vehicle_file {path}: dynamics.leveling: {exc}; h_g from parameters")
+    for key in ("stroke_limit", "rate_limit"):
+        if number(key) is not None:
+            found[key] = number(key)
+    return found, warnings
+
+
+class LevelingController(Node):
+    """The controller node; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        for name, (default, text, bounds) in FLOAT_PARAMS.items():
+            lo, hi = bounds
+            self.declare_parameter(name, float(default), ParameterDescriptor(
+                description=text, type=ParameterType.PARAMETER_DOUBLE,
+                floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]))
+        self.declare_parameter("leveling_enabled", True, ParameterDescriptor(
+            description="Leveling on; false locks the cylinders (d = 0, gamma = 0), live.",
+            type=ParameterType.PARAMETER_BOOL))
+        self.declare_parameter("law", "paper", ParameterDescriptor(
+            description="Control law: paper (cubic prediction, default), pid (on the roll), none "
+                        "(locked). A change restarts the sample history.",
+            type=ParameterType.PARAMETER_STRING, additional_constraints="one of " + ", ".join(LAWS)))
+        self.declare_parameter("vehicle_file", "", ParameterDescriptor(
+            description="Vehicle YAML; its dynamics.leveling h_g (or arc_radius, piston_length, "
+                        "h0), stroke_limit, rate_limit override those parameters. Empty: none.",
+            type=ParameterType.PARAMETER_STRING, read_only=True))
+
+        params = self._params_from({})  # raises ValueError at start for an inconsistent set
+        vehicle_file = self.get_parameter("vehicle_file").value
+        if vehicle_file:
+            found, warnings = read_vehicle_leveling(vehicle_file)
+            for text in warnings:
+                self.get_logger().warning(text)
+            if found:
+                try:
+                    params = self._params_from(found)
+                    # So that `ros2 param get` shows the values in use.
+                    results = self.set_parameters([Parameter(k, value=v) for k, v in found.items()])
+                    failed = [r.reason for r in results if not r.successful]
+                    if failed:
+                        raise ValueError("; ".join(failed))
+                    self.get_logger().info(f"from {vehicle_file}: {found}")
+                except ValueError as exc:
+                    params = self._params_from({})
+                    self.get_logger().warning(f"vehicle_file {vehicle_file}: {exc}; using parameters")
+        self._law = make_law(params)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                              history=HistoryPolicy.KEEP_LAST)
+        self._setpoint_pub = self.create_publisher(CylinderSetpoint, "/crane/cylinder_setpoint", reliable)
+        self._status_pub = self.create_publisher(LevelingStatus, "/crane/leveling_status", reliable)
+        self.create_subscription(Inclinometer, "/crane/inclinometer", self._on_inclinometer,
+                                 qos_profile_sensor_data)
+        self.create_subscription(LinkageAngle, "/crane/linkage_angle", self._on_linkage,
+                                 qos_profile_sensor_data)
+        # Unpaired halves: stamp ns -> (message, steady receipt time ns).
+        self._incl_buf: Dict[int, tuple] = {}
+        self._link_buf: Dict[int, tuple] = {}
+        self._last_handled_ns: Optional[int] = None
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_mode = None
+        timeout = self.get_parameter("pair_timeout").value
+        self.create_timer(max(timeout / 4.0, 0.005), self._expire_unpaired, clock=self._steady)
+        self.get_logger().info(f"leveling controller: law {params.law}, ts {params.ts} s, "
+                               f"h_g {params.h_g} m, enabled {params.enabled}")
+
+    # --- parameters ----------------------------------------------------------------------
+    def _params_from(self, overrides: Dict[str, object]) -> LevelingParams:
+        def value(name):
+            return overrides[name] if name in overrides else self.get_parameter(name).value
+        enabled = value("leveling_enabled")
+        return LevelingParams(
+            ts=value("ts"), h_g=value("h_g"), stroke_limit=value("stroke_limit"),
+            rate_limit=value("rate_limit"), enabled=enabled, law=value("law"),
+            pid_kp=value("pid_kp"), pid_ki=value("pid_ki"), pid_kd=value("pid_kd"),
+            stale_timeout=value("stale_timeout"), spacing_tolerance=value("spacing_tolerance"))
+
+    def _validate_parameters(self, changes) -> SetParametersResult:
+        try:
+            self._params_from({p.name: p.value for p in changes})
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, changes) -> None:
+        names = {p.name for p in changes}
+        if names & (set(FLOAT_PARAMS) - {"pair_timeout"} | {"leveling_enabled", "law"}):
+            old = self._law.params
+            self._law.configure(self._params_from({}))
+            new = self._law.params
+            if old.enabled != new.enabled:
+                self.get_logger().info("leveling " + ("enabled" if new.enabled else "off: locked"))
+            if old.law != new.law or old.ts != new.ts:
+                self.get_logger().info(f"law {new.law}, ts {new.ts} s: sample history restarted")
+
+    # --- sensors -------------------------------------------------------------------------
+    def _on_inclinometer(self, msg: Inclinometer) -> None:
+        self._on_half(msg, self._incl_buf, self._link_buf, incl_first=True)
+
+    def _on_linkage(self, msg: LinkageAngle) -> None:
+        self._on_half(msg, self._link_buf, self._incl_buf, incl_first=False)
+
+    def _on_half(self, msg, own_buf, other_buf, incl_first: bool) -> None:
+        ns = _stamp_ns(msg.header.stamp)
+        if self._last_handled_ns is not None and ns <= self._last_handled_ns:
+            # Its sample was already handled (e.g. counted missed); too late to use.
+            self.get_logger().debug(f"late sensor message stamped {ns} ns dropped")
+            return
+        partner = other_buf.pop(ns, None)
+        if partner is None:
+            own_buf[ns] = (msg, self._steady.now().nanoseconds)
+            return
+        incl, link = (msg, partner[0]) if incl_first else (partner[0], msg)
+        self._flush_older_than(ns)
+        sample = SensorSample(stamp=ns * 1e-9, roll=incl.roll, pitch=incl.pitch,
+                              linkage_angle=link.angle)
+        now_ns = self.get_clock().now().nanoseconds
+        # Clock 0: sim time not received yet; skip the staleness check rather than call all stale.
+        setpoint = self._law.update(sample, now=now_ns * 1e-9 if now_ns > 0 else None)
+        self._publish(ns, setpoint)
+
+    def _flush_older_than(self, ns: int) -> None:
+        """Halves older than a completed pair will not be completed: missed samples, in order."""
+        older = sorted(s for s in set(self._incl_buf) | set(self._link_buf) if s < ns)
+        for stamp in older:
+            self._incl_buf.pop(stamp, None)
+            self._link_buf.pop(stamp, None)
+            self._publish(stamp, self._law.mark_missing(stamp * 1e-9))
+
+    def _expire_unpaired(self) -> None:
+        now = self._steady.now().nanoseconds
+        timeout_ns = int(self.get_parameter("pair_timeout").value * 1e9)
+        waiting = {**self._incl_buf, **self._link_buf}
+        expired = sorted(s for s, (_, t) in waiting.items() if now - t > timeout_ns)
+        if expired:
+            self._flush_older_than(expired[-1] + 1)
+
+    # --- output --------------------------------------------------------------------------
+    def _publish(self, sample_ns: int, sp: Setpoint) -> None:
+        ts_ns = round(self._law.params.ts * 1e9)
+        out = CylinderSetpoint()
+        # Integer ns, so that header.stamp is exactly sample + ts.
+        out.header.stamp = _time_msg(sample_ns + ts_ns)
+        out.header.frame_id = "chassis"
+        out.sample_stamp = _time_msg(sample_ns)
+        out.retraction = float(sp.retraction)
+        out.retraction_rate = float(sp.retraction_rate)
+        out.locked = bool(sp.locked)
+        self._setpoint_pub.publish(out)
+
+        c = self._law.counters
+        st = LevelingStatus()
+        st.header.stamp = _time_msg(sample_ns)
+        st.header.frame_id = "chassis"
+        st.mode = MODE_CODES[sp.mode]
+        st.law = self._law.params.law
+        st.predicted_roll = float(sp.predicted_roll)
+        st.predicted_linkage_angle = float(sp.predicted_linkage_angle)
+        st.commanded_gamma = float(sp.gamma)
+        st.commanded_retraction = float(sp.retraction)
+        st.commanded_retraction_rate = float(sp.retraction_rate)
+        st.clipped = bool(sp.clipped)
+        st.samples_received = c.samples_received
+        st.missed_samples = c.missed_samples
+        st.invalid_samples = c.invalid_samples
+        st.stale_samples = c.stale_samples
+        st.clipped_count = c.clipped_count
+        st.fallback_count = c.fallback_count
+        st.detail = sp.detail
+        self._status_pub.publish(st)
+        self._last_handled_ns = max(sample_ns, self._last_handled_ns or sample_ns)
+        if sp.mode != self._last_mode:
+            self.get_logger().info(f"mode {sp.mode}: {sp.detail}")
+            self._last_mode = sp.mode
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = LevelingController()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
