@@ -253,6 +253,28 @@ def test_setpoints_stamps_values_lock_and_missing(harness, controller):
     assert controller.poll() is None
 
 
+def test_partner_timeout_publishes_hold(harness):
+    """A linkage half alone, no later sample: after pair_timeout (wall) a hold setpoint."""
+    h = harness
+    assert h.set_param("pair_timeout", 0.3).successful
+    with h.lock:
+        missed_before = h.statuses[-1].missed_samples
+        d_before = h.setpoints[-1].retraction
+    stamp = T0_NS + 30 * TS_NS
+    t_sent = time.monotonic()
+    h.send(stamp, link=0.02)
+    sp, st = h.setpoint_for(stamp)
+    assert time.monotonic() - t_sent >= 0.25
+    assert ns_of(sp.header.stamp) == stamp + TS_NS
+    assert st.mode == LevelingStatus.FAULT and st.missed_samples == missed_before + 1
+    assert sp.retraction == d_before and sp.retraction_rate == 0.0
+    # The late partner is dropped (its sample is already handled): no second setpoint.
+    h.send(stamp, roll=-0.02)
+    time.sleep(0.3)
+    with h.lock:
+        assert sum(ns_of(m.sample_stamp) == stamp for m in h.setpoints) == 1
+
+
 def test_law_switch_to_none_locks(harness):
     h = harness
     assert h.set_param("law", "none").successful
@@ -261,3 +283,21 @@ def test_law_switch_to_none_locks(harness):
     h.send(stamp, -0.03, 0.01)
     sp, st = h.setpoint_for(stamp)
     assert sp.locked and st.law == "none" and st.mode == LevelingStatus.LOCKED
+
+
+def test_vehicle_file_reader(tmp_path):
+    from crane_leveling.controller_node import read_vehicle_leveling
+    r_arc, l_g, h0 = 1.6, 1.2, 0.1
+    f = tmp_path / "v.yaml"
+    f.write_text("dynamics:\n  leveling:\n"
+                 f"    arc_radius: {r_arc}\n    cylinder_length: {l_g}\n"
+                 f"    cylinder_offset: {h0}\n    stroke_limit: 0.12\n    rate_limit: .nan\n")
+    found, warnings = read_vehicle_leveling(str(f))
+    assert found["h_g"] == pytest.approx(r_arc * math.cos(math.asin(l_g / (2 * r_arc))) + h0)
+    assert found["stroke_limit"] == 0.12 and "rate_limit" not in found
+    assert any("rate_limit" in w for w in warnings)
+    found, warnings = read_vehicle_leveling(str(tmp_path / "missing.yaml"))
+    assert found == {} and "cannot be read" in warnings[0]
+    (tmp_path / "empty.yaml").write_text("name: x\n")
+    found, warnings = read_vehicle_leveling(str(tmp_path / "empty.yaml"))
+    assert found == {} and "no dynamics.leveling" in warnings[0]

@@ -73,9 +73,10 @@ def _time_msg(ns: int) -> TimeMsg:
 def read_vehicle_leveling(path: str) -> Tuple[Dict[str, float], list]:
     """Leveling values from a vehicle YAML file, read defensively.
 
-    Keys read (all optional, SI): ``dynamics.leveling.h_g`` (m), or else ``arc_radius``,
-    ``piston_length`` and ``h0`` (m) from which h_g follows by (73)-(74);
-    ``dynamics.leveling.stroke_limit`` (m) and ``dynamics.leveling.rate_limit`` (m/s).
+    Keys read under ``dynamics.leveling`` (all optional, SI; the names crane_sim's
+    dynamics_params uses): ``arc_radius`` R, ``cylinder_length`` L_g and ``cylinder_offset`` h0
+    (m), from which h_g = R cos(asin(L_g / 2R)) + h0 (73)-(74); or ``h_g`` (m) directly, which
+    wins if present; ``stroke_limit`` (m) and ``rate_limit`` (m/s).
     Returns (values found, warnings); never raises for a bad file.
     """
     import yaml  # only needed with a vehicle file
@@ -102,10 +103,10 @@ def read_vehicle_leveling(path: str) -> Tuple[Dict[str, float], list]:
     found = {}
     if number("h_g") is not None:
         found["h_g"] = number("h_g")
-    elif all(number(k) is not None for k in ("arc_radius", "piston_length", "h0")):
+    elif all(number(k) is not None for k in ("arc_radius", "cylinder_length", "cylinder_offset")):
         try:
-            found["h_g"] = h_g_from_arc_plate(number("arc_radius"), number("piston_length"),
-                                              number("h0"))
+            found["h_g"] = h_g_from_arc_plate(number("arc_radius"), number("cylinder_length"),
+                                              number("cylinder_offset"))
         except ValueError as exc:
             warnings.append(f"vehicle_file {path}: dynamics.leveling: {exc}; h_g from parameters")
     for key in ("stroke_limit", "rate_limit"):
@@ -132,8 +133,9 @@ class LevelingController(Node):
                         "(locked). A change restarts the sample history.",
             type=ParameterType.PARAMETER_STRING, additional_constraints="one of " + ", ".join(LAWS)))
         self.declare_parameter("vehicle_file", "", ParameterDescriptor(
-            description="Vehicle YAML; its dynamics.leveling h_g (or arc_radius, piston_length, "
-                        "h0), stroke_limit, rate_limit override those parameters. Empty: none.",
+            description="Vehicle YAML; its dynamics.leveling h_g (or arc_radius, cylinder_length, "
+                        "cylinder_offset), stroke_limit, rate_limit override those parameters. "
+                        "Empty: none.",
             type=ParameterType.PARAMETER_STRING, read_only=True))
 
         params = self._params_from({})  # raises ValueError at start for an inconsistent set
@@ -172,8 +174,8 @@ class LevelingController(Node):
         self._last_handled_ns: Optional[int] = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_mode = None
-        timeout = self.get_parameter("pair_timeout").value
-        self.create_timer(max(timeout / 4.0, 0.005), self._expire_unpaired, clock=self._steady)
+        # Fixed 10 ms wall period, so that pair_timeout can change at runtime.
+        self.create_timer(0.01, self._expire_unpaired, clock=self._steady)
         self.get_logger().info(f"leveling controller: law {params.law}, ts {params.ts} s, "
                                f"h_g {params.h_g} m, enabled {params.enabled}")
 
@@ -241,6 +243,8 @@ class LevelingController(Node):
             self._publish(stamp, self._law.mark_missing(stamp * 1e-9))
 
     def _expire_unpaired(self) -> None:
+        if not (self._incl_buf or self._link_buf):
+            return
         now = self._steady.now().nanoseconds
         timeout_ns = int(self.get_parameter("pair_timeout").value * 1e9)
         waiting = {**self._incl_buf, **self._link_buf}
