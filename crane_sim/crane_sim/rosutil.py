@@ -36,3 +36,22 @@ def to_time_msg(seconds: float):
 
 def from_time_msg(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def fill_rclpy(msg, fields: dict):
+    """Copy a nested field dict (``crane_sim.messages``) into an rclpy message."""
+    from crane_sim.messages import Stamp
+
+    for name, value in fields.items():
+        if isinstance(value, Stamp):
+            target = getattr(msg, name)
+            target.sec, target.nanosec = value.sec_nanosec
+        elif isinstance(value, dict):
+            fill_rclpy(getattr(msg, name), value)
+        else:
+            setattr(msg, name, value)
+    return msg
+
+
+def to_rclpy(msgtype: str, fields: dict):
+    return fill_rclpy(message_class(msgtype)(), fields)

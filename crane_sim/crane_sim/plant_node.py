@@ -1,0 +1,255 @@
+"""Plant node: integrates the crane on the scenario's track and publishes the sensors.
+
+Publishes /clock, /crane/inclinometer, /crane/linkage_angle and /crane/state every sample
+(stamped with the sample time), /crane/track once (transient-local), /crane/plant_status;
+subscribes /crane/cylinder_setpoint. The physics is ``crane_sim.plant.CranePlant``, the loop
+``crane_sim.runner`` (shared with the offline mode).
+
+Modes (parameter ``mode``):
+  lockstep: after publishing sample k, wait for the setpoint whose sample_stamp is sample k,
+      then integrate the next period. Deterministic; as fast as the graph allows.
+  realtime: paced by the wall clock (one period every ts). A late setpoint is applied when
+      it arrives, a missing one holds the last target; after ``lock_after_missed`` periods in
+      a row without a setpoint the cylinder locks (said on /crane/plant_status); leveling
+      resumes when setpoints return.
+The node exits (code 0) at the end of the track or the scenario's duration.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from types import SimpleNamespace
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from crane_sim import messages as m
+from crane_sim import runner
+from crane_sim import topics as tp
+from crane_sim.config import ConfigError
+from crane_sim.rosutil import message_class, qos_for, to_rclpy
+
+MODES = ("lockstep", "realtime")
+
+
+class PlantNode(Node):
+    def __init__(self):
+        super().__init__("plant")
+        self.declare_parameter("scenario", "", ParameterDescriptor(
+            description="path of the scenario YAML file (required)"))
+        self.declare_parameter("mode", "lockstep", ParameterDescriptor(
+            description="lockstep (wait for each setpoint) or realtime (wall-clock paced)"))
+        self.declare_parameter("lock_after_missed", 5, ParameterDescriptor(
+            description="realtime: consecutive periods without a setpoint before the cylinder locks",
+            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
+        self.declare_parameter("setpoint_timeout", 10.0, ParameterDescriptor(
+            description="lockstep: wall seconds to wait for a setpoint before giving up",
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=3600.0, step=0.0)]))
+        self.declare_parameter("wait_subscribers", 1, ParameterDescriptor(
+            description="start only when this many subscribers see the sensor topics "
+                        "(controller, recorder)",
+            integer_range=[IntegerRange(from_value=0, to_value=100, step=1)]))
+        self.declare_parameter("startup_timeout", 30.0, ParameterDescriptor(
+            description="wall seconds to wait for the subscribers and the controller",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0, step=0.0)]))
+        self.declare_parameter("duration", 0.0, ParameterDescriptor(
+            description="simulated seconds to run (0: the scenario's duration / end of track)",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6, step=0.0)]))
+
+        from crane_sim.plant import CranePlant
+        from crane_sim.scenario import load_scenario
+
+        path = self.get_parameter("scenario").value
+        if not path:
+            raise ConfigError("<parameters>", "scenario", "parameter is required (a scenario file)")
+        self.mode = self.get_parameter("mode").value
+        if self.mode not in MODES:
+            raise ConfigError("<parameters>", "mode", f"must be one of {', '.join(MODES)} (got {self.mode!r})")
+        self.scenario = load_scenario(path)
+        self.plant = CranePlant(self.scenario)
+        duration = self.get_parameter("duration").value
+        self.end_time = duration if duration > 0 else None
+        self.ts = self.scenario.ts
+
+        self.pubs = {spec.name: self.create_publisher(message_class(spec.msgtype), spec.name,
+                                                      qos_for(spec))
+                     for spec in (tp.CLOCK, tp.INCLINOMETER, tp.LINKAGE_ANGLE, tp.STATE, tp.TRACK,
+                                  tp.PLANT_STATUS)}
+        self.setpoints: deque = deque(maxlen=100)
+        self.create_subscription(message_class(tp.CYLINDER_SETPOINT.msgtype),
+                                 tp.CYLINDER_SETPOINT.name, self.setpoints.append,
+                                 qos_for(tp.CYLINDER_SETPOINT))
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.published = {name: 0 for name in self.pubs}
+        self.missed_in_row = 0
+        self.missed_total = 0
+        self.late_total = 0
+        self.locked_by_plant = False
+        self.last_target = None  # SimpleNamespace(retraction, locked) or None: hold
+
+    # -- publishing -------------------------------------------------------------------
+    def publish(self, items) -> None:
+        for spec, fields in items:
+            self.pubs[spec.name].publish(to_rclpy(spec.msgtype, fields))
+            self.published[spec.name] += 1
+
+    def publish_sample(self, sensors, state) -> m.Stamp:
+        stamp = m.Stamp.from_seconds(self.plant.time)
+        self.publish(runner.plant_messages(stamp, sensors, state))
+        return stamp
+
+    def publish_status(self, stamp: m.Stamp, detail: str) -> None:
+        mode = "LOCKED" if self.locked_by_plant else "ACTIVE"
+        setpoint = SimpleNamespace(
+            mode=mode, predicted_roll=0.0, predicted_linkage_angle=0.0, gamma=0.0,
+            retraction=self.plant.retraction, retraction_rate=self.plant.retraction_rate,
+            clipped=False, detail=detail)
+        counters = SimpleNamespace(samples_received=self.published[tp.INCLINOMETER.name],
+                                   missed_samples=self.missed_total, invalid_samples=0,
+                                   stale_samples=self.late_total, clipped_count=0,
+                                   fallback_count=self.missed_total)
+        self.publish([(tp.PLANT_STATUS, m.leveling_status(stamp, setpoint, counters, "plant"))])
+
+    @property
+    def finished(self) -> bool:
+        if self.end_time is not None and self.plant.time >= self.end_time - 1e-9:
+            return True
+        return self.plant.finished
+
+    # -- start-up ---------------------------------------------------------------------
+    def wait_for_graph(self) -> None:
+        need = self.get_parameter("wait_subscribers").value
+        deadline = time.monotonic() + self.get_parameter("startup_timeout").value
+        sensor_pub = self.pubs[tp.INCLINOMETER.name]
+        while sensor_pub.get_subscription_count() < need or (
+                self.mode == "lockstep" and self.count_publishers(tp.CYLINDER_SETPOINT.name) < 1):
+            if time.monotonic() > deadline:
+                raise TimeoutError(
+                    f"plant: startup_timeout: {sensor_pub.get_subscription_count()} of {need} "
+                    f"sensor subscribers, {self.count_publishers(tp.CYLINDER_SETPOINT.name)} "
+                    f"setpoint publishers after {self.get_parameter('startup_timeout').value} s")
+            self.executor_.spin_once(timeout_sec=0.02)
+        # Discovery is asynchronous: give the matched endpoints a moment to pair both ways.
+        settle = time.monotonic() + 0.3
+        while time.monotonic() < settle:
+            self.executor_.spin_once(timeout_sec=0.02)
+
+    # -- loops --------------------------------------------------------------------------
+    def run(self) -> None:
+        self.publish([(tp.TRACK, m.track_profile(m.Stamp.from_seconds(0.0), self.scenario.track))])
+        self.wait_for_graph()
+        self.get_logger().info(f"plant: {self.mode} run of {self.scenario.source} started")
+        if self.mode == "lockstep":
+            self.run_lockstep()
+        else:
+            self.run_realtime()
+        self.get_logger().info(f"plant: finished at t = {self.plant.time:.3f} s")
+
+    def _take_setpoint(self, stamp: m.Stamp):
+        """The setpoint computed from sample ``stamp`` if it has arrived (older ones dropped)."""
+        while self.setpoints:
+            msg = self.setpoints[0]
+            got = msg.sample_stamp.sec * 1_000_000_000 + msg.sample_stamp.nanosec
+            if got < stamp.nanoseconds:
+                self.setpoints.popleft()
+                continue
+            if got == stamp.nanoseconds:
+                return self.setpoints.popleft()
+            return None
+        return None
+
+    def run_lockstep(self) -> None:
+        timeout = self.get_parameter("setpoint_timeout").value
+        stamp = self.publish_sample(self.plant.sample(), self.plant.state)
+        while not self.finished:
+            deadline = time.monotonic() + timeout
+            setpoint = self._take_setpoint(stamp)
+            while setpoint is None:
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"plant: no setpoint for sample {stamp.seconds:.3f} s "
+                                       f"within setpoint_timeout = {timeout} s (controller gone?)")
+                self.executor_.spin_once(timeout_sec=0.05)
+                setpoint = self._take_setpoint(stamp)
+            result = runner.apply_setpoint(self.plant, setpoint)
+            stamp = self.publish_sample(result.sensors, result.state)
+
+    def run_realtime(self) -> None:
+        lock_after = self.get_parameter("lock_after_missed").value
+        stamp = self.publish_sample(self.plant.sample(), self.plant.state)
+        next_tick = time.monotonic() + self.ts
+        while not self.finished:
+            # Receive until the period is over; the newest setpoint wins.
+            while True:
+                remaining = next_tick - time.monotonic()
+                if remaining <= 0:
+                    break
+                self.executor_.spin_once(timeout_sec=min(remaining, 0.005))
+            fresh = None
+            while self.setpoints:
+                fresh = self.setpoints.popleft()
+            detail = "setpoint received"
+            if fresh is not None:
+                got = m.Stamp(fresh.sample_stamp.sec * 1_000_000_000 + fresh.sample_stamp.nanosec)
+                if got.nanoseconds != stamp.nanoseconds:
+                    self.late_total += 1
+                    detail = f"late setpoint (for sample {got.seconds:.3f} s) applied"
+                self.missed_in_row = 0
+                if self.locked_by_plant:
+                    detail = "setpoints back: leveling resumed"
+                self.locked_by_plant = False
+                self.last_target = fresh
+            else:
+                self.missed_in_row += 1
+                self.missed_total += 1
+                detail = f"no setpoint: holding ({self.missed_in_row} missed in a row)"
+                if self.missed_in_row >= lock_after and not self.locked_by_plant:
+                    self.locked_by_plant = True
+                    self.get_logger().warning(
+                        f"{self.missed_in_row} periods without a setpoint: cylinder locked")
+                if self.locked_by_plant:
+                    detail = f"cylinder locked: {self.missed_in_row} periods without a setpoint"
+            if self.locked_by_plant:
+                result = self.plant.step(None, locked=True)
+            else:
+                result = runner.apply_setpoint(self.plant, self.last_target)
+            self.publish_status(stamp, detail)
+            stamp = self.publish_sample(result.sensors, result.state)
+            next_tick += self.ts
+            if next_tick < time.monotonic() - self.ts:  # far behind (debugger, overload): re-anchor
+                next_tick = time.monotonic() + self.ts
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = PlantNode()
+        node.run()
+        # Let reliable subscribers (the recorder) take the last samples before exiting.
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            node.executor_.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    except ConfigError as err:
+        print(f"plant: error: {err}", file=sys.stderr)
+        code = 2
+    except TimeoutError as err:
+        print(f"{err}", file=sys.stderr)
+        code = 3
+    finally:
+        if node is not None:
+            counts = ", ".join(f"{k}={v}" for k, v in sorted(node.published.items()))
+            print(f"plant: published {counts}", file=sys.stderr, flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,143 @@
+"""The simulation loop shared by the plant node and the offline mode (ROS-free).
+
+One sample period, whatever carries the messages:
+
+1. the plant publishes sample k (clock, inclinometer, linkage angle, state) stamped t_k;
+2. the controller turns the paired sensor sample into a setpoint for t_k + ts;
+3. the plant integrates (t_k, t_k + ts) ramping the retraction to that target.
+
+:func:`plant_messages` and :func:`controller_messages` build the messages of steps 1 and 2;
+the nodes publish them over DDS, :func:`run_offline` writes them straight to a bag with the
+same stamps, so both bags hold the same topics, types and stamps.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from crane_sim import messages as m
+from crane_sim import topics as tp
+from crane_sim.bag import BagWriter, remove_bag, serialize
+
+Message = tuple[tp.TopicSpec, dict]
+
+
+def plant_messages(stamp: m.Stamp, sensors, state) -> list[Message]:
+    """Messages of one plant sample, in publication order (clock first)."""
+    return [(tp.CLOCK, m.clock(stamp)),
+            (tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
+            (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors)),
+            (tp.STATE, m.crane_state(stamp, state))]
+
+
+def controller_messages(setpoint, counters, law_name: str) -> list[Message]:
+    """Setpoint and status the controller publishes for one sample."""
+    sample_stamp = m.Stamp.from_seconds(setpoint.sample_stamp)
+    return [(tp.CYLINDER_SETPOINT, m.cylinder_setpoint(setpoint)),
+            (tp.LEVELING_STATUS, m.leveling_status(sample_stamp, setpoint, counters, law_name))]
+
+
+def to_law_sample(stamp: m.Stamp, sensors):
+    """Plant sensor output -> the law's SensorSample (what the controller sees on the wire)."""
+    from crane_leveling.law import SensorSample
+
+    return SensorSample(stamp=stamp.seconds, roll=float(sensors.roll), pitch=float(sensors.pitch),
+                        linkage_angle=float(sensors.linkage_angle))
+
+
+def leveling_params(scenario, enabled: bool | None = None, law: str | None = None, **overrides):
+    """The controller parameters that go with a scenario: ts from the scenario, h_g and the
+    stroke and rate limits from the vehicle's leveling geometry."""
+    from crane_leveling.law import LevelingParams
+
+    dyn = scenario.vehicle.dynamics
+    values = dict(ts=scenario.ts, h_g=dyn.h_g, stroke_limit=dyn.stroke_limit,
+                  rate_limit=dyn.rate_limit,
+                  enabled=scenario.leveling.enabled if enabled is None else enabled,
+                  law=scenario.leveling.law if law is None else law,
+                  stale_timeout=0.0)  # offline there is no wall clock to be stale against
+    values.update(overrides)
+    return LevelingParams(**values)
+
+
+def apply_setpoint(plant, setpoint):
+    """Advance the plant one period with a setpoint (None: hold the last target)."""
+    if setpoint is None:
+        return plant.step(None)
+    if setpoint.locked:
+        return plant.step(None, locked=True)
+    return plant.step(setpoint.retraction)
+
+
+@dataclass
+class RunSummary:
+    bag: Path
+    samples: int
+    counts: dict[str, int] = field(default_factory=dict)
+    integrator_failures: int = 0
+
+
+def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law: str | None = None,
+                progress: Callable[[float], None] | None = None) -> RunSummary:
+    """Plant and controller in one process, no middleware; writes the bag ``out``.
+
+    The bag is removed again if the run fails, so no half-written output is left.
+    """
+    from crane_leveling.law import make_law
+    from crane_sim.plant import CranePlant
+
+    plant = CranePlant(scenario)
+    params = leveling_params(scenario, leveling, law)
+    controller = make_law(params)
+    out = Path(out)
+    bag = BagWriter(out)
+    failures = 0
+    samples = 0
+    try:
+        def write(items: list[Message]) -> None:
+            for spec, fields in items:
+                stamp = _stamp_of(fields)
+                bag.write(spec.name, stamp.nanoseconds,
+                          serialize(m.to_rosbags(spec.msgtype, fields), spec.msgtype))
+
+        start = m.Stamp.from_seconds(plant.time)
+        write([(tp.TRACK, m.track_profile(start, scenario.track))])
+        stamp, sensors, state = start, plant.sample(), plant.state
+        while True:
+            write(plant_messages(stamp, sensors, state))
+            samples += 1
+            if progress is not None:
+                progress(plant.time)
+            if plant.finished:
+                break
+            setpoint = controller.update(to_law_sample(stamp, sensors))
+            write(controller_messages(setpoint, controller.counters, params.law))
+            result = apply_setpoint(plant, setpoint)
+            failures += 0 if getattr(result.state, "integrator_ok", True) else 1
+            stamp, sensors, state = m.Stamp.from_seconds(plant.time), result.sensors, result.state
+    except BaseException:
+        bag.close()
+        remove_bag(out)
+        raise
+    bag.close()
+    return RunSummary(out, samples, dict(bag.counts), failures)
+
+
+def _stamp_of(fields: dict) -> m.Stamp:
+    if "header" in fields:
+        return fields["header"]["stamp"]
+    return fields["clock"]
+
+
+def print_progress(total: float) -> Callable[[float], None]:
+    """A progress callback printing whole percent steps to stderr."""
+    last = [-1]
+
+    def report(t: float) -> None:
+        pct = int(100 * t / total) if total > 0 else 100
+        if pct >= last[0] + 10:
+            last[0] = pct
+            print(f"  {min(pct, 100):3d}% ({t:.2f} s simulated)", file=sys.stderr, flush=True)
+    return report
