@@ -18,6 +18,7 @@ from the next sample; a change of ``law`` or ``ts`` restarts the sample history.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Dict, Optional, Tuple
 
@@ -299,6 +300,10 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as exc:
+        # An inconsistent parameter set at start (e.g. stroke_limit >= h_g): one line, exit 2.
+        print(f"{NODE_NAME}: {exc}", file=sys.stderr)
+        raise SystemExit(2)
     finally:
         if node is not None:
             node.destroy_node()
