@@ -67,6 +67,10 @@ def _stamp_ns(stamp: TimeMsg) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+def _finite_or_zero(value: float) -> float:
+    return float(value) if math.isfinite(value) else 0.0
+
+
 def _time_msg(ns: int) -> TimeMsg:
     return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
@@ -272,8 +276,10 @@ class LevelingController(Node):
         st.header.frame_id = "chassis"
         st.mode = MODE_CODES[sp.mode]
         st.law = self._law.params.law
-        st.predicted_roll = float(sp.predicted_roll)
-        st.predicted_linkage_angle = float(sp.predicted_linkage_angle)
+        # Not predicted (NaN in the law): 0 on the wire, as crane_sim.messages writes offline
+        # runs, so node and offline bags agree; mode and detail say that nothing was predicted.
+        st.predicted_roll = _finite_or_zero(sp.predicted_roll)
+        st.predicted_linkage_angle = _finite_or_zero(sp.predicted_linkage_angle)
         st.commanded_gamma = float(sp.gamma)
         st.commanded_retraction = float(sp.retraction)
         st.commanded_retraction_rate = float(sp.retraction_rate)
