@@ -222,13 +222,19 @@ class WheelsetTrajectory:
         p0, tangent, normal = track.frame(s_start)
         lateral0 = np.asarray(initial_conditions.lateral_offset, dtype=float)
         yaw0 = np.asarray(initial_conditions.yaw, dtype=float)
-        centre0 = p0 + lateral0[:, None] * normal
+        # the offset is measured in the cross-level plane (as lateral_displacement);
+        # the centre sits about r0 above that plane, which leans by the cant angle
+        cant = track.cant(s_start)
+        cant_angle = np.arctan(cant / geometry.contact_distance)
+        horizontal0 = (lateral0 * np.cos(cant_angle)
+                       - geometry.wheel_radius * np.sin(cant_angle))
+        centre0 = p0 + horizontal0[:, None] * normal
         heading0 = np.arctan2(tangent[:, 1], tangent[:, 0])
         state0 = np.concatenate([centre0[:, 0], centre0[:, 1], heading0 + yaw0,
                                  s_start, s_start])
         t_stop = self.duration + _END_MARGIN
         sol = solve_ivp(self._driving_rhs, (0.0, t_stop), state0, method="DOP853",
-                        rtol=1e-10, atol=1e-12, dense_output=True)
+                        rtol=1e-9, atol=1e-10, dense_output=True)
         if not sol.success:  # pragma: no cover - only on a broken track definition
             raise RuntimeError(f"wheelset kinematics failed: {sol.message}")
         self._ode_solution = sol
