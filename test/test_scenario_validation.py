@@ -1,0 +1,185 @@
+"""Scenario and vehicle files: the paper's example loads; every broken rule is
+reported on one line naming the file, the dotted key and the rule; the track
+command writes the sampled track."""
+import copy
+import csv
+from pathlib import Path
+
+import pytest
+import yaml
+
+from crane_sim.cli import main
+from crane_sim.config import ConfigError
+from crane_sim.scenario import load_scenario, load_vehicle
+
+REPO = Path(__file__).resolve().parents[1]
+PAPER = REPO / "config/scenarios/paper.yaml"
+VEHICLE = REPO / "config/vehicles/ns1600a.yaml"
+
+
+def test_paper_scenario_loads():
+    sc = load_scenario(PAPER)
+    assert sc.track.length == pytest.approx(150.0)
+    assert sc.track.gauge == pytest.approx(1.435)
+    assert sc.speed == pytest.approx(40 / 3.6)
+    assert sc.duration == pytest.approx(13.5)
+    assert sc.ts == pytest.approx(0.04)
+    assert sc.leveling.enabled and sc.leveling.law == "paper"
+    assert sc.initial_conditions.lateral_offset == (0.0, 0.0)
+    geometry = sc.vehicle.geometry
+    assert geometry.wheelset_offsets.tolist() == pytest.approx(
+        [0, 1.75, 3.5, 5.25, 10, 11.75, 13.5, 15.25])
+    mass = sc.load["mass"] if isinstance(sc.load, dict) else sc.load.mass
+    assert mass == pytest.approx(64000.0)
+
+
+def write_case(tmp_path, scenario_edit=None, vehicle_edit=None):
+    scenario = yaml.safe_load(PAPER.read_text())
+    vehicle = yaml.safe_load(VEHICLE.read_text())
+    if scenario_edit:
+        scenario_edit(scenario)
+    if vehicle_edit:
+        vehicle_edit(vehicle)
+    (tmp_path / "vehicles").mkdir(exist_ok=True)
+    (tmp_path / "scenarios").mkdir(exist_ok=True)
+    (tmp_path / "vehicles/ns1600a.yaml").write_text(yaml.safe_dump(vehicle))
+    path = tmp_path / "scenarios/case.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    return path
+
+
+def setter(path, value):
+    """An edit that sets (or, with value ..., deletes) the item at a key path."""
+    def edit(doc):
+        node = doc
+        for key in path[:-1]:
+            node = node[key]
+        if value is ...:
+            del node[path[-1]]
+        else:
+            node[path[-1]] = value
+    return edit
+
+
+SCENARIO_CASES = [
+    (("track", "segments", 2, "radius"), -240.0, "track.segments[2].radius", "must be > 0"),
+    (("track", "segments", 2, "radius"), 5.0, "track.segments[2].radius", "must be >= 20"),
+    (("track", "segments", 2, "radius"), "big", "track.segments[2].radius", "must be a number"),
+    (("track", "segments", 2, "superelevation"), 1.5, "track.segments[2].superelevation",
+     "below the gauge"),
+    (("track", "segments", 2, "superelevation"), 0.3, "track.segments[2].superelevation",
+     "must be <= 0.2"),
+    (("track", "segments", 2, "superelevation"), -0.01, "track.segments[2].superelevation",
+     "must be >= 0"),
+    (("track", "segments", 0, "length"), 0.0, "track.segments[0].length", "must be > 0"),
+    (("track", "segments", 1, "radius"), 240.0, "track.segments[1].radius",
+     "not allowed on a transition"),
+    (("track", "segments", 0, "superelevation"), 0.01, "track.segments[0].superelevation",
+     "not allowed on a straight"),
+    (("track", "segments", 2, "direction"), "up", "track.segments[2].direction",
+     "must be one of left, right"),
+    (("track", "segments", 2, "type"), "spiral", "track.segments[2].type", "must be one of"),
+    (("track", "segments", 2), {"type": "transition", "length": 40.0}, "track.segments[2].type",
+     "cannot follow a transition"),
+    (("track", "segments", 2, "radius"), ..., "track.segments[2].radius", "missing required key"),
+    (("track", "segments"), [], "track.segments", "non-empty list"),
+    (("track", "gauge"), 0.0, "track.gauge", "must be > 0.5"),
+    (("track", "gauge"), 1.6, "geometry.contact_distance", "between the gauge"),
+    (("track", "cant"), 0.1, "track.cant", "unknown key"),
+    (("speed",), 10.0, "speed_kmh", "not both"),
+    (("speed_kmh",), -40.0, "speed_kmh", "must be > 0"),
+    (("ts",), 0.0, "ts", "must be > 0"),
+    (("duration",), 0.01, "duration", "at least one sampling period"),
+    (("initial_conditions", "front_bogie", "lateral_offset"), 0.2,
+     "initial_conditions.front_bogie.lateral_offset", "must be <= 0.05"),
+    (("initial_conditions", "rear_bogie", "yaw"), "a", "initial_conditions.rear_bogie.yaw",
+     "must be a number"),
+    (("initial_conditions", "middle_bogie"), {}, "initial_conditions.middle_bogie",
+     "unknown key"),
+    (("leveling", "enabled"), "yes", "leveling.enabled", "must be true or false"),
+    (("leveling", "law"), "none", "leveling.law", "must be paper or pid"),
+    (("leveling", "law"), "fuzzy", "leveling.law", "must be one of"),
+    (("vehicle",), "../vehicles/missing.yaml", "vehicle", "vehicle file not found"),
+    (("speedd",), 3.0, "speedd", "unknown key"),
+]
+
+
+@pytest.mark.parametrize("path, value, key, rule", SCENARIO_CASES,
+                         ids=[".".join(map(str, c[0])) + "=" + repr(c[1]) for c in SCENARIO_CASES])
+def test_bad_scenario_is_rejected_with_file_key_and_rule(tmp_path, path, value, key, rule):
+    case = write_case(tmp_path, scenario_edit=setter(path, value))
+    with pytest.raises(ConfigError) as info:
+        load_scenario(case)
+    message = str(info.value)
+    assert "\n" not in message
+    assert f": {key}: " in message, message
+    assert rule in message, message
+    expected_file = "vehicles/ns1600a.yaml" if key.startswith("geometry") else "case.yaml"
+    assert message.split(": ")[0].endswith(expected_file), message
+
+
+VEHICLE_CASES = [
+    (("geometry", "wheel_radius"), 0.0, "geometry.wheel_radius", "must be > 0.2"),
+    (("geometry", "taper"), -0.05, "geometry.taper", "must be > 0"),
+    (("geometry", "contact_distance"), 1.4, "geometry.contact_distance", "between the gauge"),
+    (("geometry", "axle_spacings"), [1.75, 1.75], "geometry.axle_spacings", "list of 3"),
+    (("geometry", "axle_spacings"), [1.75, -1.0, 1.75], "geometry.axle_spacings[1]",
+     "must be a number in [0.5, 5]"),
+    (("geometry", "bogie_distance"), 4.0, "geometry.bogie_distance", "must exceed the bogie"),
+    (("geometry", "hinge_offset"), 9.0, "geometry.hinge_offset", "must lie within the bogie"),
+    (("geometry", "gauge"), 1.435, "geometry.gauge", "unknown key"),
+    (("geometry", "taper"), ..., "geometry.taper", "missing required key"),
+    (("name",), 7, "name", "must be a string"),
+]
+
+
+@pytest.mark.parametrize("path, value, key, rule", VEHICLE_CASES,
+                         ids=[".".join(map(str, c[0])) + "=" + repr(c[1]) for c in VEHICLE_CASES])
+def test_bad_vehicle_is_rejected_with_file_key_and_rule(tmp_path, path, value, key, rule):
+    case = write_case(tmp_path, vehicle_edit=setter(path, value))
+    with pytest.raises(ConfigError) as info:
+        load_scenario(case)
+    message = str(info.value)
+    assert message.split(": ")[0].endswith("vehicles/ns1600a.yaml"), message
+    assert f": {key}: " in message and rule in message, message
+
+
+def test_vehicle_file_alone_loads():
+    vehicle = load_vehicle(VEHICLE)
+    assert vehicle.name == "NS1600A"
+    assert vehicle.geometry.taper == pytest.approx(0.05)
+
+
+def test_yaml_syntax_error_is_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("track: [1, 2\n")
+    with pytest.raises(ConfigError, match="YAML syntax error"):
+        load_scenario(bad)
+
+
+def test_track_command_writes_csv(tmp_path):
+    out = tmp_path / "t.csv"
+    assert main(["track", str(PAPER), "--csv", str(out)]) == 0
+    rows = list(csv.DictReader(out.open()))
+    assert list(rows[0])[:6] == ["s", "x", "y", "heading", "curvature", "superelevation"]
+    assert {"left_rail_x", "right_rail_z"} <= set(rows[0])
+    assert len(rows) == 301  # 0 .. 150 m every 0.5 m
+    by_s = {float(r["s"]): r for r in rows}
+    assert float(by_s[75.0]["curvature"]) == pytest.approx(1 / 240)
+    assert float(by_s[75.0]["superelevation"]) == pytest.approx(0.025)
+    assert float(by_s[75.0]["right_rail_z"]) == pytest.approx(0.025)  # left curve: right is outer
+    assert float(by_s[47.5]["superelevation"]) == pytest.approx(0.0125)
+    assert float(by_s[20.0]["curvature"]) == 0.0
+
+
+def test_track_command_spacing_and_bad_input(tmp_path, capsys):
+    out = tmp_path / "t.csv"
+    assert main(["track", str(PAPER), "--csv", str(out), "--spacing", "2"]) == 0
+    assert len(out.read_text().splitlines()) == 1 + 76
+    case = write_case(tmp_path, scenario_edit=setter(("track", "segments", 2, "radius"), -1.0))
+    assert main(["track", str(case), "--csv", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "case.yaml: track.segments[2].radius: must be > 0" in err
+    with pytest.raises(SystemExit):
+        main(["track", str(PAPER), "--csv", str(out), "--spacing", "-1"])
