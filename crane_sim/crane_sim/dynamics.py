@@ -9,8 +9,14 @@ inside CasADi (one call per step).
 """
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import shutil
+import subprocess
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -66,7 +72,7 @@ def quintic_hermite(y0, v0, a0, y1, v1, a1, span: float) -> np.ndarray:
     dy = y1 - y0
     c3 = (20 * dy - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3)
     c4 = (-30 * dy + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4)
-    c5 = (12 * dy - 6 * (v1 + v0) * T - (a1 - a0) * T ** 2) / (2 * T ** 5)
+    c5 = (12 * dy - 6 * (v1 + v0) * T + (a1 - a0) * T ** 2) / (2 * T ** 5)
     return np.stack([y0, v0, 0.5 * a0, c3, c4, c5], axis=1)
 
 
@@ -197,8 +203,46 @@ class CraneDynamics:
         time and d moves linearly ``d0 + d_rate tau``. ``err`` is x5 - x4.
         """
         if self._dopri is None:
-            self._dopri = _build_dopri(self.functions["accel"], self.h_g)
+            self._dopri = _dopri_cache.get(self.h_g)
+            if self._dopri is None:
+                dopri = _build_dopri(self.functions["accel"], self.h_g)
+                self._dopri = _dopri_cache[self.h_g] = _compiled(dopri) or dopri
         return self._dopri
+
+
+_dopri_cache: dict[float, ca.Function] = {}
+
+CODEGEN_ENV = "CRANE_SIM_CODEGEN"
+"""set to 0 to evaluate the step with CasADi's virtual machine instead of compiled C."""
+
+
+def _compiled(function: ca.Function) -> ca.Function | None:
+    """The function as compiled C (gcc, -O2), cached on disk by the code's hash.
+
+    About 5x faster than CasADi's virtual machine. Returns None (caller falls back
+    to the virtual machine) when disabled, or when no C compiler works.
+    """
+    if os.environ.get(CODEGEN_ENV, "1") == "0" or shutil.which("gcc") is None:
+        return None
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            gen = ca.CodeGenerator("crane_dopri.c")
+            gen.add(function)
+            gen.generate(tmp + os.sep)
+            code = Path(tmp, "crane_dopri.c").read_bytes()
+            digest = hashlib.sha256(code + ca.__version__.encode()).hexdigest()[:16]
+            cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+            cache.mkdir(parents=True, exist_ok=True)
+            library = cache / f"{function.name()}_{digest}.so"
+            if not library.exists():
+                partial = Path(tmp, library.name)
+                subprocess.run(["gcc", "-shared", "-fPIC", "-O2", str(Path(tmp, "crane_dopri.c")),
+                                "-o", str(partial), "-lm"], check=True, capture_output=True,
+                               timeout=300)
+                shutil.move(str(partial), library)   # atomic enough: same name, same content
+        return ca.external(function.name(), str(library))
+    except (OSError, subprocess.SubprocessError, RuntimeError):
+        return None
 
 
 _DP_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)

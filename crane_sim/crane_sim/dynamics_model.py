@@ -52,7 +52,7 @@ N_P = len(PARAMETER_NAMES)
 
 #: the hinge barrier 1/(1-x), x = (sigma/sigma_lim)^2, is continued linearly beyond this x
 #: so that a trial step of the integrator past the limit gives a huge but finite moment
-HINGE_BARRIER_X = 0.999
+HINGE_BARRIER_X = 1.0 - 1e-6
 
 
 def _rx(a):
