@@ -108,4 +108,10 @@ def test_realtime_run_keeps_pace(tmp_path):
     assert all(s.mode != 1 for s in statuses), "plant never locked"
     assert len(bag["/crane/cylinder_setpoint"]) >= len(states) - 2
     elapsed = time.monotonic() - start
-    assert elapsed < duration + 15.0  # start-up and shutdown included
+    assert duration <= elapsed < duration + 15.0  # paced by the wall clock; start-up included
+    log = (tmp_path / "realtime.logs" / "plant.log").read_text()
+    pace = dict(re.findall(r"(\w+)=([\d.]+)", [l for l in log.splitlines()
+                                                 if l.startswith("plant: realtime")][-1]))
+    assert int(pace["periods"]) == len(states) - 1
+    # Each period started within 10 ms of its due time (ts = 40 ms): the sim kept pace.
+    assert float(pace["lag_p99_ms"]) < 10.0, pace

@@ -25,3 +25,8 @@ leveling:
 
 load:
   mass: 64000.0                # kg, paper
+  cg: [1.5, 0.0, 1.2]          # m, on the chassis from the deck centre: forward (paper: CG moves forward), assumed
+solver:                        # paper: ode45, rtol 1e-3, atol 1e-4
+  method: RK45
+  rtol: 1.0e-3
+  atol: 1.0e-4

@@ -11,3 +11,43 @@ geometry:
   axle_spacings: [1.75, 1.75, 1.75]  # m, 4-axle crane bogie wheelbase 5.25 m (assumed)
   bogie_distance: 10.0         # m, front to rear driving axle (assumed for a ~20 m long 160-t crane)
   hinge_offset: 2.625          # m, spherical hinge at mid-bogie, half the wheelbase (assumed)
+
+# ---- dynamics (issue 4): masses, force elements, leveling geometry. Calibrated so that
+# the paper scenario with leveling off reproduces the paper's figures (docs/model.md 4.9).
+dynamics:
+  wheelset_mass: 901.0         # kg, so that one wheel weighs 4.42 kN (paper, Fig. 20 text)
+  bogie_frame:                 # reference point: spherical hinge centre
+    mass: 9000.0               # kg, welded 4-axle heavy bogie frame with drives (assumed)
+    inertia: [5000.0, 20000.0, 23000.0]  # kg m^2, roll/pitch/yaw, box of 5.8 x 2.4 x 0.8 m (assumed)
+    cg: [0.0, 0.0, -0.25]      # m, below the hinge centre (assumed)
+  hinge_height: 0.55           # m, hinge centre ~0.97 m above rail, 0.55 m over the axle (assumed)
+  arc_plate:
+    mass: 2000.0               # kg, cast leveling arc plate (assumed)
+    inertia: [1200.0, 600.0, 1600.0]  # kg m^2 (assumed)
+    cg: [0.0, 0.0, 0.15]       # m, above the hinge centre (assumed)
+  chassis:                     # chassis with car body, superstructure, boom and counterweight, no load
+    mass: 110000.0             # kg, running mass ~140 t with bogies, plates and wheelsets (assumed, 160-t class)
+    inertia: [3.0e5, 4.0e6, 4.0e6]  # kg m^2, roll/pitch/yaw (assumed: radii of gyration 1.65 m / 6 m)
+    cg: [0.5, 0.0, 1.5]        # m, from the chassis origin; high superstructure CG (assumed, calibrated)
+  chassis_origin_height: 0.45  # m, deck centre above the hinge centres (assumed)
+  arc_centre_height: -0.6      # m, leveling arc centre below the hinge centres (assumed)
+  primary_spring:
+    stiffness: 2.0e6           # N/m per axle box, ~60 mm static deflection (assumed)
+    damping: 0.0               # N s/m, paper: springs only
+    wheel_lift: true           # tension bounded by the wheel weight (a lifted wheel hangs)
+  secondary_spring:            # four per arc plate, coil + rubber pad in series
+    coil_stiffness: 1.0e6      # N/m, large-deflection coil (paper text; value assumed, calibrated)
+    pad_stiffness: 1.0e7       # N/m, rubber pad (assumed)
+    damping: 0.0               # N s/m, paper: springs only
+    longitudinal_half_spacing: 0.6  # m (assumed)
+    lateral_half_spacing: 0.5  # m (assumed)
+  hinge:
+    stiffness: 1.0e6           # N m/rad, k0 of the stiffening law (assumed, calibrated)
+    damping: 0.0               # N m s/rad, paper: springs only
+    swing_limit_deg: 1.5       # deg, paper
+  leveling:
+    arc_radius: 1.2            # m, R of (73) (assumed)
+    cylinder_length: 1.0       # m, L_g of (73) (assumed)
+    cylinder_offset: 0.3       # m, h0 of (74) (assumed); h_g = 1.39 m
+    stroke_limit: 0.2          # m, |d| (assumed; 8 deg of gamma)
+    rate_limit: 0.1            # m/s (assumed hydraulic flow limit)

@@ -90,6 +90,7 @@ class PlantNode(Node):
         self.late_total = 0
         self.locked_by_plant = False
         self.last_target = None  # SimpleNamespace(retraction, locked) or None: hold
+        self.tick_lags: list[float] = []  # realtime: s each period started after its due time
 
     # -- publishing -------------------------------------------------------------------
     def publish(self, items) -> None:
@@ -188,6 +189,7 @@ class PlantNode(Node):
                 if remaining <= 0:
                     break
                 self.executor_.spin_once(timeout_sec=min(remaining, 0.005))
+            self.tick_lags.append(time.monotonic() - next_tick)
             fresh = None
             while self.setpoints:
                 fresh = self.setpoints.popleft()
@@ -244,6 +246,12 @@ def main(args=None) -> int:
         code = 3
     finally:
         if node is not None:
+            if node.tick_lags:
+                lags = sorted(node.tick_lags)
+                p99 = lags[min(len(lags) - 1, int(0.99 * len(lags)))]
+                print(f"plant: realtime periods={len(lags)} lag_p50_ms={1e3 * lags[len(lags) // 2]:.3f} "
+                      f"lag_p99_ms={1e3 * p99:.3f} lag_max_ms={1e3 * lags[-1]:.3f} "
+                      f"missed={node.missed_total} late={node.late_total}", file=sys.stderr, flush=True)
             counts = ", ".join(f"{k}={v}" for k, v in sorted(node.published.items()))
             print(f"plant: published {counts}", file=sys.stderr, flush=True)
             node.destroy_node()
