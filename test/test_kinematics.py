@@ -3,6 +3,7 @@ the Klingel kinematic oscillation on straight track, the steady pure-rolling
 position on a circular curve, mirror symmetry, the centered straight run, the
 rigid-bogie constraint (43) and the no-slip velocity direction."""
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,8 +11,6 @@ import pytest
 from crane_sim.kinematics import WheelsetTrajectory
 from crane_sim.scenario import InitialConditions, VehicleGeometry, load_scenario
 from crane_sim.track import Segment, Track
-
-from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 GAUGE = 1.435

@@ -1,7 +1,6 @@
 """Scenario and vehicle files: the paper's example loads; every broken rule is
 reported on one line naming the file, the dotted key and the rule; the track
 command writes the sampled track."""
-import copy
 import csv
 from pathlib import Path
 

@@ -24,7 +24,6 @@ single small matrix product (about 10 microseconds).
 """
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
