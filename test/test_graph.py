@@ -67,12 +67,13 @@ def test_lockstep_setpoint_for_every_sample_and_nothing_lost(lockstep_and_offlin
     assert [stamp_ns(m) for _, m in bag["/crane/linkage_angle"]] == states
     setpoints = [m for _, m in bag["/crane/cylinder_setpoint"]]
     sample_stamps = [m.sample_stamp.sec * 1_000_000_000 + m.sample_stamp.nanosec for m in setpoints]
-    assert sample_stamps == states[:-1], "one setpoint per sample (the last sample ends the run)"
+    assert sample_stamps == states, "one setpoint per sample"
     assert all(stamp_ns(m) - s == ts_ns for m, s in zip(setpoints, sample_stamps))
     published = published_counts(live.parent / f"{live.name}.logs")
     for topic in ("/crane/state", "/crane/inclinometer", "/crane/linkage_angle", "/crane/track",
                   "/clock"):
         assert len(bag[topic]) == published[topic], topic
+    assert len(bag["/crane/leveling_status"]) == len(states)
 
 
 def test_bag_opens_with_the_mcap_reader(lockstep_and_offline):
@@ -115,3 +116,51 @@ def test_realtime_run_keeps_pace(tmp_path):
     assert int(pace["periods"]) == len(states) - 1
     # Each period started within 10 ms of its due time (ts = 40 ms): the sim kept pace.
     assert float(pace["lag_p99_ms"]) < 10.0, pace
+
+
+def test_offline_bag_has_the_same_topics_types_and_stamps(lockstep_and_offline):
+    from crane_sim.bag import open_reader
+
+    _, live, offline = lockstep_and_offline
+
+    def contents(path):
+        reader = open_reader(path)
+        try:
+            return {c.topic: c.msgtype for c in reader.connections if c.msgcount > 0}
+        finally:
+            reader.close()
+
+    live_topics, offline_topics = contents(live), contents(offline)
+    live_topics.pop("/rosout", None)  # node logs exist only where there are nodes
+    assert live_topics == offline_topics
+    topics = sorted(set(offline_topics) - {"/clock"})
+    a, b = read_messages(live, topics), read_messages(offline, topics)
+    for topic in topics:
+        assert [stamp_ns(m) for _, m in a[topic]] == [stamp_ns(m) for _, m in b[topic]], topic
+    sp_a = [(m.retraction, m.retraction_rate, m.locked) for _, m in a["/crane/cylinder_setpoint"]]
+    sp_b = [(m.retraction, m.retraction_rate, m.locked) for _, m in b["/crane/cylinder_setpoint"]]
+    assert sp_a == sp_b
+
+
+def test_a_failing_node_is_named_with_its_reason(tmp_path):
+    from crane_sim.graph import GraphError
+
+    scenario = short_scenario(tmp_path, duration=0.4)
+    with pytest.raises(GraphError, match=r"plant exited with code 2: .*mode: must be one of"):
+        run_graph(scenario, tmp_path / "bad", mode="lockstep", leveling=True,
+                  extra_plant_params={"mode": "sometimes"})
+
+
+def test_crane_sim_run_cli_offline_and_bad_input(tmp_path, capsys):
+    from crane_sim.cli import main
+
+    scenario = short_scenario(tmp_path, duration=0.4)
+    assert main(["run", "--scenario", str(scenario), "--mode", "offline", "--leveling", "off",
+                 "--out", str(tmp_path / "off")]) == 0
+    assert (tmp_path / "off" / "metadata.yaml").is_file()
+    capsys.readouterr()
+    missing = tmp_path / "nope.yaml"
+    assert main(["run", "--scenario", str(missing), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nope.yaml" in err[0] and "file not found" in err[0]
+    assert not (tmp_path / "x").exists()

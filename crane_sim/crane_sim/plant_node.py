@@ -80,7 +80,7 @@ class PlantNode(Node):
                                   tp.PLANT_STATUS)}
         self.setpoints: deque = deque(maxlen=100)
         self.create_subscription(message_class(tp.CYLINDER_SETPOINT.msgtype),
-                                 tp.CYLINDER_SETPOINT.name, self.setpoints.append,
+                                 tp.CYLINDER_SETPOINT.name, lambda msg: self.setpoints.append(msg),
                                  qos_for(tp.CYLINDER_SETPOINT))
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)

@@ -110,10 +110,11 @@ def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law:
             samples += 1
             if progress is not None:
                 progress(plant.time)
-            if plant.finished:
-                break
+            # The controller answers every sample, the last one too (it cannot know it is last).
             setpoint = controller.update(to_law_sample(stamp, sensors))
             write(controller_messages(setpoint, controller.counters, params.law))
+            if plant.finished:
+                break
             result = apply_setpoint(plant, setpoint)
             failures += 0 if getattr(result.state, "integrator_ok", True) else 1
             stamp, sensors, state = m.Stamp.from_seconds(plant.time), result.sensors, result.state
