@@ -25,7 +25,7 @@ leveling:
 
 load:
   mass: 64000.0                # kg, paper
-  cg: [1.5, 0.0, 1.2]          # m, on the chassis from the deck centre: forward (paper: CG moves forward), assumed
+  cg: [4.0, 0.0, 3.5]          # m, from the deck centre: forward (paper: CG moves forward) and high (assumed, calibrated)
 solver:                        # paper: ode45, rtol 1e-3, atol 1e-4
   method: RK45
   rtol: 1.0e-3

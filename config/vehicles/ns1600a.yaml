@@ -27,22 +27,22 @@ dynamics:
     cg: [0.0, 0.0, 0.15]       # m, above the hinge centre (assumed)
   chassis:                     # chassis with car body, superstructure, boom and counterweight, no load
     mass: 110000.0             # kg, running mass ~140 t with bogies, plates and wheelsets (assumed, 160-t class)
-    inertia: [3.0e5, 4.0e6, 4.0e6]  # kg m^2, roll/pitch/yaw (assumed: radii of gyration 1.65 m / 6 m)
-    cg: [0.5, 0.0, 1.5]        # m, from the chassis origin; high superstructure CG (assumed, calibrated)
+    inertia: [3.0e+5, 4.0e+6, 4.0e+6]  # kg m^2, roll/pitch/yaw (assumed: radii of gyration 1.65 m / 6 m)
+    cg: [0.5, 0.0, 2.8]        # m, from the chassis origin: 4.2 m above rail, high superstructure CG (assumed, calibrated)
   chassis_origin_height: 0.45  # m, deck centre above the hinge centres (assumed)
   arc_centre_height: -0.6      # m, leveling arc centre below the hinge centres (assumed)
   primary_spring:
-    stiffness: 2.0e6           # N/m per axle box, ~60 mm static deflection (assumed)
+    stiffness: 0.9e+6           # N/m per axle box, soft: ~90-180 mm static deflection (assumed, calibrated)
     damping: 0.0               # N s/m, paper: springs only
     wheel_lift: true           # tension bounded by the wheel weight (a lifted wheel hangs)
   secondary_spring:            # four per arc plate, coil + rubber pad in series
-    coil_stiffness: 1.0e6      # N/m, large-deflection coil (paper text; value assumed, calibrated)
-    pad_stiffness: 1.0e7       # N/m, rubber pad (assumed)
+    coil_stiffness: 1.0e+6      # N/m, large-deflection coil (paper text; value assumed, calibrated)
+    pad_stiffness: 1.0e+7       # N/m, rubber pad (assumed)
     damping: 0.0               # N s/m, paper: springs only
     longitudinal_half_spacing: 0.6  # m (assumed)
     lateral_half_spacing: 0.5  # m (assumed)
   hinge:
-    stiffness: 1.0e6           # N m/rad, k0 of the stiffening law (assumed, calibrated)
+    stiffness: 1.0e+6           # N m/rad, k0 of the stiffening law (assumed, calibrated)
     damping: 0.0               # N m s/rad, paper: springs only
     swing_limit_deg: 1.5       # deg, paper
   leveling:

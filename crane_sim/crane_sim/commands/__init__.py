@@ -8,4 +8,5 @@ and sets ``func=callable(args) -> int`` on it. Add the module name to
 COMMANDS: tuple[str, ...] = (
     "track",
     "run",
+    "calibrate",
 )

@@ -1,0 +1,119 @@
+"""The stepping API: ramps, locks, limits, sensors vs state, no NaN, scipy option, calibration."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crane_sim.dynamics_params import LoadCase, SolverOptions
+from crane_sim.plant import CranePlant, CraneState
+from crane_sim.reference_motion import SteadyCurveMotion
+from test_dynamics_fixture import GEOMETRY, OFFSETS, scenario
+
+STATE_FIELDS = {"time", "s", "speed", "curvature", "superelevation", "lateral_displacement",
+                "contact_arc_length_difference", "driving_wheel_spring_force", "chassis_roll",
+                "arc_plate_roll", "chassis_relative_roll", "retraction", "q", "qdot"}
+
+
+def _curve_plant(**kwargs):
+    motion = SteadyCurveMotion(OFFSETS, 11.11, 1 / 240, 0.025, GEOMETRY.contact_distance,
+                               GEOMETRY.wheel_radius)
+    return CranePlant(scenario(motion, **kwargs), trajectory=motion)
+
+
+def test_state_fields_and_sensors_match_state():
+    assert STATE_FIELDS <= set(CraneState.__dataclass_fields__)
+    plant = _curve_plant()
+    h_g = plant.params.h_g
+    for k in range(10):
+        result = plant.step(0.004 * (k + 1))
+        st, se = result.state, result.sensors
+        assert se.stamp == pytest.approx(plant.time) and st.time == se.stamp
+        assert se.roll == pytest.approx(st.chassis_roll, abs=1e-12)        # inclinometer
+        assert se.linkage_angle == pytest.approx(st.chassis_relative_roll, abs=1e-9)
+        assert st.chassis_roll == pytest.approx(st.arc_plate_roll + st.chassis_relative_roll, abs=1e-9)
+        assert st.chassis_relative_roll == pytest.approx(math.asin(st.retraction / h_g))  # (75)
+        assert st.retraction == pytest.approx(0.004 * (k + 1))
+        assert st.driving_wheel_spring_force.shape == (4,) and st.q.shape == (7,)
+        assert all(np.all(np.isfinite(np.asarray(getattr(st, f), float))) for f in STATE_FIELDS)
+    assert plant.sample() == result.sensors
+
+
+def test_positive_retraction_rotates_chassis_left_side_up():
+    plant, locked = _curve_plant(), _curve_plant()
+    for _ in range(5):
+        a = plant.step(0.01 * (_ + 1)).state
+        b = locked.step(None, locked=True).state
+    assert a.chassis_roll - b.chassis_roll == pytest.approx(a.chassis_relative_roll, rel=0.2)
+    assert a.chassis_relative_roll > 0 and b.retraction == 0.0
+
+
+def test_limits_and_lock():
+    plant = _curve_plant()
+    prm = plant.params
+    st = plant.step(10.0).state                       # far beyond: rate limit per period
+    assert st.retraction == pytest.approx(prm.rate_limit * plant.ts)
+    for _ in range(200):
+        st = plant.step(10.0).state
+    assert st.retraction == pytest.approx(prm.stroke_limit)
+    held = plant.step(-1.0, locked=True).state
+    assert held.retraction == st.retraction and held.retraction_rate == 0.0
+    assert plant.step(None).state.retraction == st.retraction
+
+
+def test_integrator_failure_is_reported_not_raised():
+    class Broken(SteadyCurveMotion):
+        def at(self, t):
+            m = super().at(t)
+            if t > 0.1:
+                m.acceleration[:] = np.nan
+            return m
+    motion = Broken(OFFSETS, 11.11, 1 / 240, 0.025)
+    plant = CranePlant(scenario(motion), trajectory=motion)
+    states = [plant.step(None).state for _ in range(6)]
+    assert states[0].integrator_ok and not states[-1].integrator_ok
+    assert np.all(np.isfinite(states[-1].q)) and math.isfinite(plant.sample().roll)
+
+
+def test_scipy_rk45_with_exact_inputs_agrees_with_builtin_step():
+    builtin = _curve_plant()
+    scipy_plant = _curve_plant(solver=SolverOptions(method="scipy-RK45", rtol=1e-6, atol=1e-8))
+    for k in range(10):
+        a, b = builtin.step(0.002 * k).state, scipy_plant.step(0.002 * k).state
+    assert a.chassis_roll == pytest.approx(b.chassis_roll, abs=2e-4)
+    np.testing.assert_allclose(a.q, b.q, atol=2e-4)
+
+
+def test_reset_and_finished():
+    plant = _curve_plant(duration=0.2)
+    while not plant.finished:
+        plant.step(None)
+    assert plant.time == pytest.approx(0.2)
+    plant.reset()
+    assert plant.time == 0.0 and plant.retraction == 0.0 and not plant.finished
+
+
+PAPER = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "paper.yaml"
+
+
+def test_paper_calibration_targets():
+    """Item 3: leveling off 6 +- 1 deg outward and the rear inner driving wheel unloaded;
+    leveling on (the controller's law in-process) at most 0.2 deg."""
+    pytest.importorskip("crane_leveling.law")
+    from crane_sim.commands.calibrate import run
+    from crane_sim.scenario import load_scenario
+    sc = load_scenario(PAPER)
+    off = run(sc, leveling=False)
+    assert math.radians(5) <= off.peak_outward_inclination <= math.radians(7)
+    wheel_weight = sc.vehicle.dynamics.wheel_weight
+    assert off.rear_inner_driving_force.min() < -0.4 * wheel_weight       # (nearly) unloaded
+    assert off.rear_inner_driving_force.min() >= -wheel_weight - 100.0   # wheel lift bound
+    on = run(sc, leveling=True, trajectory=None)
+    assert on.peak_inclination <= math.radians(0.2)
+    assert all(s.integrator_ok for s in off.states + on.states)
+    # wheelsets toward the outer rail (right, -) in the left curve
+    k = off.series("curvature")
+    lat = off.series("lateral_displacement")[np.abs(k) > 0.99 * np.max(np.abs(k))]
+    assert np.all(lat.mean(axis=0) < 0)
