@@ -164,3 +164,39 @@ def test_crane_sim_run_cli_offline_and_bad_input(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nope.yaml" in err[0] and "file not found" in err[0]
     assert not (tmp_path / "x").exists()
+
+
+def test_check_controller_reports_our_controller_conformant(tmp_path, capsys):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from crane_sim.cli import main
+    from crane_sim.graph import DomainLease, ros_args, stop
+    from crane_sim.runner import leveling_params
+
+    scenario = short_scenario(tmp_path, duration=5.0)
+    params = leveling_params(load_scenario(scenario), True, "paper")
+    with DomainLease() as lease:
+        os.environ["ROS_DOMAIN_ID"] = str(lease.domain)
+        try:
+            controller = subprocess.Popen([sys.executable, "-m", "crane_leveling.controller_node",
+                                           *ros_args({"ts": params.ts, "h_g": params.h_g,
+                                                      "stroke_limit": params.stroke_limit,
+                                                      "rate_limit": params.rate_limit,
+                                                      "use_sim_time": True})])
+
+            class Proc:
+                popen = controller
+            try:
+                code = main(["check-controller", "--scenario", str(scenario), "--seconds", "2.0",
+                             "--json", str(tmp_path / "check.json")])
+            finally:
+                stop(Proc)
+        finally:
+            os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+    report = json.loads((tmp_path / "check.json").read_text())
+    assert code == 0, capsys.readouterr().out
+    assert report["conformant"] and report["samples"] >= 45 and report["missing"] == 0
+    assert report["latency_ms"]["p99"] < 1e3 * params.ts

@@ -17,7 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="crane-sim", description="Railway crane leveling simulator.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"crane_sim.commands.{name}").register(sub)
+        importlib.import_module(f"crane_sim.commands.{name.replace('-', '_')}").register(sub)
     return parser
 
 

@@ -8,5 +8,6 @@ and sets ``func=callable(args) -> int`` on it. Add the module name to
 COMMANDS: tuple[str, ...] = (
     "track",
     "run",
+    "check-controller",
     "calibrate",
 )
