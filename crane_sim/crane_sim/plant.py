@@ -120,6 +120,8 @@ class CranePlant:
         self.ts = float(scenario.ts)
         self.duration = float(scenario.duration)
         self.trajectory = trajectory if trajectory is not None else _default_trajectory(scenario)
+        if self.solver.method == "RK45":
+            self.dynamics.dopri_function()   # generate/compile/load now, not inside a real-time period
         self.reset()
 
     # -- state ----------------------------------------------------------------------
