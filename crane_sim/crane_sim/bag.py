@@ -159,3 +159,83 @@ def iter_raw(path: str | Path) -> Iterator[tuple[str, str, int, bytes]]:
 def remove_bag(path: str | Path) -> None:
     """Delete a (partial) bag directory written by us."""
     shutil.rmtree(path, ignore_errors=True)
+
+
+def salvage_records(mcap_path: Path):
+    """Schemas, channels and messages readable from a possibly truncated MCAP file.
+
+    Reads records in file order and stops at the first incomplete or corrupt one (a killed
+    writer leaves a partial chunk and no summary). Returns (schemas, channels, messages,
+    complete) with messages as (channel_id, log_time_ns, data) in file order.
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas, channels, messages = {}, {}, []
+    complete = False
+    with open(mcap_path, "rb") as handle:
+        try:
+            for record in StreamReader(handle, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    messages.append((record.channel_id, record.log_time, bytes(record.data)))
+            complete = True
+        except Exception:  # truncated or corrupt tail: keep what came before it
+            pass
+    return schemas, channels, messages, complete
+
+
+def repair(path: str | Path) -> dict:
+    """Rebuild a bag directory's MCAP summary and metadata.yaml from its data.
+
+    The damaged file is kept beside the repaired one as ``<name>.mcap.damaged``. Returns
+    {topic: message count} of what was recovered.
+    """
+    import tempfile
+
+    path = Path(path)
+    if not path.is_dir():
+        raise BagError(f"{path}: bag directory not found")
+    files = sorted(p for p in path.glob("*.mcap"))
+    if not files:
+        raise BagError(f"{path}: no .mcap file to repair")
+    if len(files) > 1:
+        raise BagError(f"{path}: {len(files)} .mcap files; repair handles one")
+    damaged = files[0]
+    schemas, channels, messages, _complete = salvage_records(damaged)
+    if not channels:
+        raise BagError(f"{damaged}: no channel record could be read (nothing to recover)")
+    with tempfile.TemporaryDirectory(dir=path.parent, prefix=f".{path.name}.repair-") as tmp:
+        rebuilt = Path(tmp) / damaged.stem   # rosbags names the file after its directory
+        writer = Writer(rebuilt, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
+        store = typestore()
+        conns = {}
+        counts: dict[str, int] = {}
+        for cid, channel in sorted(channels.items()):
+            schema = schemas.get(channel.schema_id)
+            if schema is None:
+                continue
+            msgtype = schema.name
+            spec = BY_NAME.get(channel.topic)
+            qos = [offered_qos(spec)] if spec is not None and spec.msgtype == msgtype else []
+            try:
+                rihs01 = store.hash_rihs01(msgtype)
+            except Exception:  # a type we do not know: keep its definition, no hash
+                rihs01 = "RIHS01_" + "0" * 64
+            conns[cid] = writer.add_connection(channel.topic, msgtype,
+                                               msgdef=schema.data.decode("utf-8"), rihs01=rihs01,
+                                               offered_qos_profiles=qos)
+            counts[channel.topic] = 0
+        for cid, log_time, data in messages:
+            if cid in conns:
+                writer.write(conns[cid], log_time, data)
+                counts[conns[cid].topic] += 1
+        writer.close()
+        damaged.replace(damaged.with_name(damaged.name + ".damaged"))
+        (rebuilt / f"{rebuilt.name}.mcap").replace(path / f"{damaged.stem}.mcap")
+        (rebuilt / "metadata.yaml").replace(path / "metadata.yaml")
+    return counts

@@ -9,5 +9,6 @@ COMMANDS: tuple[str, ...] = (
     "track",
     "run",
     "check-controller",
+    "bag",
     "calibrate",
 )

@@ -1,0 +1,105 @@
+"""Recorder: complete bags on SIGINT/SIGTERM; after SIGKILL the complete chunks read back and
+`crane-sim bag repair` rebuilds the summary and metadata.yaml."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+
+from crane_sim.bag import read_messages, salvage_records
+from crane_sim.cli import main
+from crane_sim.graph import ros_args
+from crane_sim.rosutil import message_class, qos_for
+from crane_sim.topics import STATE
+
+N_MESSAGES = 1500   # CraneState ~ 0.5 kB each: several 64 KiB chunks
+
+
+def start_recorder(out):
+    proc = subprocess.Popen([sys.executable, "-m", "crane_sim.recorder_node",
+                             *ros_args({"output": str(out)})],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 20
+    while not out.exists():
+        assert proc.poll() is None, proc.stdout.read()
+        assert time.monotonic() < deadline, "recorder did not open its bag"
+        time.sleep(0.05)
+    return proc
+
+
+@pytest.fixture()
+def publisher():
+    rclpy.init()
+    node = rclpy.create_node("recorder_probe")
+    pub = node.create_publisher(message_class(STATE.msgtype), STATE.name, qos_for(STATE))
+    yield node, pub
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def publish_states(node, pub, count, wait_matched=True):
+    deadline = time.monotonic() + 20
+    while wait_matched and pub.get_subscription_count() < 1:
+        assert time.monotonic() < deadline, "recorder never subscribed"
+        time.sleep(0.02)
+    time.sleep(0.3)
+    cls = message_class(STATE.msgtype)
+    for k in range(count):
+        msg = cls()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 40_000_000, 1_000_000_000)
+        msg.s = float(k)
+        msg.q = [float(k)] * 7
+        msg.wheel_load = [1.0 * k] * 16
+        pub.publish(msg)
+        if k % 50 == 0:
+            time.sleep(0.01)  # let the reliable queue drain
+    time.sleep(1.0)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_gives_a_complete_bag(tmp_path, publisher, sig):
+    node, pub = publisher
+    out = tmp_path / "bag"
+    proc = start_recorder(out)
+    publish_states(node, pub, 300)
+    proc.send_signal(sig)
+    assert proc.wait(20) == 0
+    states = read_messages(out, ["/crane/state"])["/crane/state"]
+    assert [m.s for _, m in states] == [float(k) for k in range(300)]
+
+
+def test_sigkill_keeps_complete_chunks_and_repair_rebuilds(tmp_path, publisher):
+    node, pub = publisher
+    out = tmp_path / "bag"
+    proc = start_recorder(out)
+    publish_states(node, pub, N_MESSAGES)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(10)
+    assert not (out / "metadata.yaml").exists()
+    # What the killed recorder left reads back up to its last complete chunk.
+    (mcap_file,) = out.glob("*.mcap")
+    _, channels, messages, complete = salvage_records(mcap_file)
+    assert not complete
+    state_channel = [c for c in channels.values() if c.topic == "/crane/state"][0].id
+    salvaged = [m for m in messages if m[0] == state_channel]
+    assert len(salvaged) >= N_MESSAGES // 2, "most chunks were on disk"
+
+    assert main(["bag", "repair", str(out)]) == 0
+    assert (out / "metadata.yaml").is_file()
+    assert (out / f"{mcap_file.name}.damaged").is_file()
+    states = read_messages(out, ["/crane/state"])["/crane/state"]
+    values = [m.s for _, m in states]
+    assert len(values) == len(salvaged)
+    # A prefix of what was published, in order, nothing invented.
+    assert values == [float(k) for k in range(len(values))]
+    np.testing.assert_array_equal(states[-1][1].wheel_load, [values[-1]] * 16)
+
+
+def test_repair_of_a_missing_bag_is_one_line(tmp_path, capsys):
+    assert main(["bag", "repair", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bag directory not found" in err[0]
