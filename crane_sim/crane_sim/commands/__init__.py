@@ -8,6 +8,8 @@ and sets ``func=callable(args) -> int`` on it. Add the module name to
 COMMANDS: tuple[str, ...] = (
     "track",
     "run",
+    "analyze",
+    "replay",
     "check-controller",
     "bag",
     "calibrate",
