@@ -28,8 +28,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, qos_profile_sensor_data
-from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
 from builtin_interfaces.msg import Time as TimeMsg
 
 from crane_msgs.msg import CylinderSetpoint, Inclinometer, LevelingStatus, LinkageAngle
@@ -60,7 +60,127 @@ FLOAT_PARAMS = {
                           "from k*ts, as a fraction of ts.", (0.01, 0.49)),
     "pair_timeout": (0.08, "Wall time (s) a sensor message waits for its partner before the "
                      "sample counts as missed.", (0.001, 10.0)),
+    "max_sample_step": (_DEFAULTS.max_sample_step, "Plausibility: a roll or linkage step larger "
+                        "than this (rad) in one period is implausible: hold. 0 disables.",
+                        (0.0, 1.0)),
 }
+INT_PARAMS = {
+    "stuck_samples": (_DEFAULTS.stuck_samples, "A reading bit-identical for this many samples "
+                      "is stuck (linkage: while the cylinder moved): hold. 0 disables.", (0, 10000)),
+}
+BOOL_PARAMS = ("leveling_enabled", "use_sim_time")
+STRING_PARAMS = {"law": LAWS, "vehicle_file": None}
+
+
+class ParamsFileError(ValueError):
+    """A bad ``--params-file``: ``str()`` is one line naming the file, the key and the rule."""
+
+
+def params_files(argv) -> list:
+    """The ``--params-file`` paths among the ROS arguments of ``argv``."""
+    files, in_ros = [], False
+    for i, arg in enumerate(argv):
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--":
+            in_ros = False
+        elif in_ros and arg == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+    return files
+
+
+def _node_matches(key: str) -> bool:
+    """Does a params-file entry (node name or wildcard) address this node?"""
+    name = key.lstrip("/")
+    return name in ("**", "*", NODE_NAME) or name.endswith("/" + NODE_NAME) or name.endswith("/**")
+
+
+def check_params_file(path: str) -> Dict[str, object]:
+    """Validate a ROS 2 params file for this node before rcl parses it; returns its values.
+
+    Checks what rcl and the parameter declarations would otherwise report with a traceback
+    (or silently ignore): file exists and is YAML, top level a mapping of node entries each
+    with a ``ros__parameters`` mapping, every parameter known, of its type, finite, in range,
+    and the set consistent (``LevelingParams``). Entries for other nodes are ignored.
+    Raises :class:`ParamsFileError` ("FILE: KEY: RULE").
+    """
+    import yaml
+
+    def fail(key, rule):
+        raise ParamsFileError(f"{path}: {key or '<top>'}: {rule}")
+
+    p = Path(path)
+    if not p.is_file():
+        fail("", "file not found")
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        fail("", f"cannot be read ({exc.__class__.__name__})")
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        fail("", "YAML syntax error" + (f" at line {mark.line + 1}, column {mark.column + 1}"
+                                        if mark else ""))
+    if data is None:
+        fail("", "file is empty")
+    if not isinstance(data, dict):
+        fail("", f"top level must be a mapping of node names (got {type(data).__name__})")
+    values: Dict[str, object] = {}
+    for node_key, entry in data.items():
+        if not isinstance(entry, dict):
+            fail(node_key, f"must be a mapping with ros__parameters (got {type(entry).__name__})")
+        if not _node_matches(str(node_key)):
+            continue
+        for sub in entry:
+            if sub != "ros__parameters":
+                fail(f"{node_key}.{sub}", "unknown key (expected ros__parameters)")
+        params = entry.get("ros__parameters")
+        if not isinstance(params, dict):
+            fail(f"{node_key}.ros__parameters", f"must be a mapping (got {type(params).__name__})")
+        for name, value in params.items():
+            key = f"{node_key}.ros__parameters.{name}"
+            if name in FLOAT_PARAMS:
+                lo, hi = FLOAT_PARAMS[name][2]
+                # rcl types a YAML integer as INTEGER, which a DOUBLE parameter refuses.
+                if isinstance(value, bool) or not isinstance(value, float):
+                    fail(key, f"must be a floating-point number, e.g. 1.0 not 1 (got {value!r})")
+                if not math.isfinite(value):
+                    fail(key, f"must be finite (got {value})")
+                if not lo <= value <= hi:
+                    fail(key, f"must be in [{lo:g}, {hi:g}] (got {value:g})")
+            elif name in INT_PARAMS:
+                lo, hi = INT_PARAMS[name][2]
+                if isinstance(value, bool) or not isinstance(value, int):
+                    fail(key, f"must be an integer (got {value!r})")
+                if not lo <= value <= hi:
+                    fail(key, f"must be in [{lo}, {hi}] (got {value})")
+            elif name in BOOL_PARAMS:
+                if not isinstance(value, bool):
+                    fail(key, f"must be true or false (got {value!r})")
+            elif name in STRING_PARAMS:
+                if not isinstance(value, str):
+                    fail(key, f"must be a string (got {value!r})")
+                if STRING_PARAMS[name] and value not in STRING_PARAMS[name]:
+                    fail(key, f"must be one of {', '.join(STRING_PARAMS[name])} (got {value!r})")
+            else:
+                fail(key, "unknown parameter")
+            values[name] = value
+    merged = {name: spec[0] for name, spec in FLOAT_PARAMS.items()}
+    merged.update({name: spec[0] for name, spec in INT_PARAMS.items()})
+    merged.update(law="paper", leveling_enabled=True)
+    merged.update(values)
+    try:
+        LevelingParams(ts=merged["ts"], h_g=merged["h_g"], stroke_limit=merged["stroke_limit"],
+                       rate_limit=merged["rate_limit"], enabled=merged["leveling_enabled"],
+                       law=merged["law"], pid_kp=merged["pid_kp"], pid_ki=merged["pid_ki"],
+                       pid_kd=merged["pid_kd"], stale_timeout=merged["stale_timeout"],
+                       spacing_tolerance=merged["spacing_tolerance"],
+                       max_sample_step=merged["max_sample_step"],
+                       stuck_samples=merged["stuck_samples"])
+    except ValueError as exc:
+        name, _, rule = str(exc).partition(": ")
+        node_key = next((k for k in data if _node_matches(str(k))), "/**")
+        fail(f"{node_key}.ros__parameters.{name}", rule)
+    return values
 
 
 def _stamp_ns(stamp: TimeMsg) -> int:
@@ -130,6 +250,10 @@ class LevelingController(Node):
             self.declare_parameter(name, float(default), ParameterDescriptor(
                 description=text, type=ParameterType.PARAMETER_DOUBLE,
                 floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]))
+        for name, (default, text, (lo, hi)) in INT_PARAMS.items():
+            self.declare_parameter(name, int(default), ParameterDescriptor(
+                description=text, type=ParameterType.PARAMETER_INTEGER,
+                integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)]))
         self.declare_parameter("leveling_enabled", True, ParameterDescriptor(
             description="Leveling on; false locks the cylinders (d = 0, gamma = 0), live.",
             type=ParameterType.PARAMETER_BOOL))
@@ -193,7 +317,8 @@ class LevelingController(Node):
             ts=value("ts"), h_g=value("h_g"), stroke_limit=value("stroke_limit"),
             rate_limit=value("rate_limit"), enabled=enabled, law=value("law"),
             pid_kp=value("pid_kp"), pid_ki=value("pid_ki"), pid_kd=value("pid_kd"),
-            stale_timeout=value("stale_timeout"), spacing_tolerance=value("spacing_tolerance"))
+            stale_timeout=value("stale_timeout"), spacing_tolerance=value("spacing_tolerance"),
+            max_sample_step=value("max_sample_step"), stuck_samples=value("stuck_samples"))
 
     def _validate_parameters(self, changes) -> SetParametersResult:
         try:
@@ -204,7 +329,8 @@ class LevelingController(Node):
 
     def _apply_parameters(self, changes) -> None:
         names = {p.name for p in changes}
-        if names & (set(FLOAT_PARAMS) - {"pair_timeout"} | {"leveling_enabled", "law"}):
+        if names & (set(FLOAT_PARAMS) - {"pair_timeout"} | set(INT_PARAMS)
+                    | {"leveling_enabled", "law"}):
             old = self._law.params
             self._law.configure(self._params_from({}))
             new = self._law.params
@@ -299,6 +425,15 @@ class LevelingController(Node):
 
 
 def main(args=None):
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    argv = sys.argv if args is None else args
+    try:
+        for path in params_files(argv):
+            check_params_file(path)   # before rcl, whose errors come as tracebacks
+    except ParamsFileError as exc:
+        print(f"{NODE_NAME}: {exc}", file=sys.stderr)
+        raise SystemExit(2)
     rclpy.init(args=args)
     node = None
     try:
@@ -306,6 +441,10 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        # A bad -p override on the command line: one line, exit 2.
+        print(f"{NODE_NAME}: <command line>: {' '.join(str(exc).split())}", file=sys.stderr)
+        raise SystemExit(2)
     except ValueError as exc:
         # An inconsistent parameter set at start (e.g. stroke_limit >= h_g): one line, exit 2.
         print(f"{NODE_NAME}: {exc}", file=sys.stderr)

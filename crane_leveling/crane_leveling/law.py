@@ -128,6 +128,13 @@ class LevelingParams:
     pid_kp (-), pid_ki (1/s), pid_kd (s): gains of the PID on the roll (see pid.py).
     stale_timeout: a sample older than this on receipt (now - stamp, s) is stale; 0 disables.
     spacing_tolerance: accepted |stamp spacing - k ts| as a fraction of ts, in (0, 0.5).
+    max_sample_step: plausibility check, rad: a roll or linkage value that moved more than this
+    from the previous sample (one period earlier) is implausible (spike, bias step, noise
+    burst): hold. 0 disables (the default; the simulator sets 0.02).
+    stuck_samples: a sensor reading bit-identical for this many consecutive samples is stuck
+    (the roll: always; the linkage: only counted while the commanded target moved in the
+    period before, since a held cylinder legitimately gives a constant linkage): hold.
+    0 disables (the default; the simulator sets 10).
     """
 
     ts: float = 0.04
@@ -141,6 +148,8 @@ class LevelingParams:
     pid_kd: float = 0.002
     stale_timeout: float = 0.1
     spacing_tolerance: float = 0.1
+    max_sample_step: float = 0.0
+    stuck_samples: int = 0
 
     def __post_init__(self):
         for f in fields(self):
@@ -160,7 +169,10 @@ class LevelingParams:
                 raise ValueError(f"{name}: must be > 0 (got {getattr(self, name)})")
         if self.stroke_limit >= self.h_g:
             raise ValueError(f"stroke_limit: must be < h_g = {self.h_g} (got {self.stroke_limit})")
-        for name in ("pid_kp", "pid_ki", "pid_kd", "stale_timeout"):
+        if isinstance(self.stuck_samples, bool) or not isinstance(self.stuck_samples, int) \
+                or self.stuck_samples < 0:
+            raise ValueError(f"stuck_samples: must be an integer >= 0 (got {self.stuck_samples!r})")
+        for name in ("pid_kp", "pid_ki", "pid_kd", "stale_timeout", "max_sample_step"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0 (got {getattr(self, name)})")
         if not 0 < self.spacing_tolerance < 0.5:
@@ -190,6 +202,11 @@ class LevelingLaw:
         self._history: Deque[SensorSample] = deque(maxlen=4)
         self._last_stamp: Optional[float] = None  # newest stamp seen (valid or missed)
         self._d_prev = 0.0
+        # Plausibility monitor: the last finite sample received, and the stuck counters.
+        self._prev_sample: Optional[SensorSample] = None
+        self._roll_same = 0
+        self._link_stuck = 0
+        self._last_move = False  # the previous update moved the target
 
     # --- configuration -------------------------------------------------------------------
     def reset(self) -> None:
@@ -221,6 +238,7 @@ class LevelingLaw:
         """
         self.counters.missed_samples += 1
         self._history.clear()
+        self._last_move = False
         if self._last_stamp is None or stamp > self._last_stamp:
             self._last_stamp = stamp
         return self._hold(stamp, "sample missing (no partner message): holding")
@@ -231,6 +249,39 @@ class LevelingLaw:
         now: current time (s) on the same clock as the stamps, for the staleness check; None
         skips it.
         """
+        d_before = self._d_prev
+        setpoint = self._update(sample, now)
+        self._last_move = self._d_prev != d_before
+        return setpoint
+
+    def _implausible(self, sample: SensorSample, periods: Optional[int]) -> Optional[str]:
+        """Why a finite, regularly stamped sample cannot be right (None: plausible)."""
+        p = self.params
+        prev = self._prev_sample
+        self._prev_sample = sample
+        if prev is None:
+            return None
+        if p.stuck_samples > 0:
+            self._roll_same = self._roll_same + 1 if sample.roll == prev.roll else 0
+            if sample.linkage_angle != prev.linkage_angle:
+                self._link_stuck = 0
+            elif self._last_move:
+                self._link_stuck += 1
+            if self._roll_same >= p.stuck_samples - 1:
+                return (f"inclinometer roll stuck at {sample.roll:.6g} rad for "
+                        f"{self._roll_same + 1} samples")
+            if self._link_stuck >= p.stuck_samples - 1:
+                return (f"linkage angle stuck at {sample.linkage_angle:.6g} rad while the "
+                        f"cylinder moved ({self._link_stuck + 1} samples)")
+        if p.max_sample_step > 0 and periods == 1:
+            for name, new, old in (("roll", sample.roll, prev.roll),
+                                   ("linkage angle", sample.linkage_angle, prev.linkage_angle)):
+                if abs(new - old) > p.max_sample_step:
+                    return (f"implausible {name} step {new - old:.4g} rad in one period "
+                            f"(max_sample_step {p.max_sample_step:g})")
+        return None
+
+    def _update(self, sample: SensorSample, now: Optional[float]) -> Setpoint:
         p = self.params
         c = self.counters
         c.samples_received += 1
@@ -249,6 +300,7 @@ class LevelingLaw:
 
         # Spacing against the newest stamp seen.
         gap_note = None
+        periods = None
         if self._last_stamp is not None:
             spacing = sample.stamp - self._last_stamp
             tol = p.spacing_tolerance * p.ts
@@ -269,6 +321,13 @@ class LevelingLaw:
                 c.missed_samples += periods - 1
                 self._history.clear()
                 gap_note = f"{periods - 1} sample(s) missed: history restarted"
+        why = self._implausible(sample, periods)
+        if why is not None:
+            # Like a non-finite value: never enters the history, which restarts.
+            c.invalid_samples += 1
+            self._history.clear()
+            self._last_stamp = sample.stamp
+            return self._hold(sample.stamp, f"{why}: holding, history restarted")
         self._last_stamp = sample.stamp
         self._history.append(sample)
 
