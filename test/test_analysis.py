@@ -70,9 +70,14 @@ def synthetic_signals(n: int = 150, amplitude: float = 0.05, phase: float = 0.0)
 
 def write_synthetic_bag(path: Path, n: int = 150, *, wheel_load: bool = True, track: bool = True,
                         nan_at: int | None = 60, amplitude: float = 0.05, phase: float = 0.0,
-                        law: str = "paper", skip_topics=()) -> dict:
+                        law: str = "paper", skip_topics=(), drop_link_at: int | None = None,
+                        setpoint_offset: tuple[int, float] | None = None) -> dict:
     """A bag as the project writes it (messages builders + BagWriter), analytic signals; the
-    setpoints come from the real law on the written sensor values. Returns the arrays."""
+    setpoints come from the real law on the written sensor values. Returns the arrays.
+
+    drop_link_at: that sample's linkage message is not written (the law counts it missed);
+    setpoint_offset (k, delta): setpoint k is recorded with delta (m) added to its retraction.
+    """
     sig = synthetic_signals(n, amplitude, phase)
     controller = make_law(replace(SYNTH_PARAMS, law=law))
     incl_roll = sig["roll"].copy()
@@ -104,11 +109,18 @@ def write_synthetic_bag(path: Path, n: int = 150, *, wheel_load: bool = True, tr
                                  (tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
                                  (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors)),
                                  (tp.STATE, m.crane_state(stamp, state))):
-                if spec.name not in skip_topics:
+                if spec.name not in skip_topics and not (
+                        i == drop_link_at and spec is tp.LINKAGE_ANGLE):
                     write(bag, spec, fields)
-            sp = controller.update(SensorSample(t, incl_roll[i], 0.0, sig["link"][i]))
+            if i == drop_link_at:
+                sp = controller.mark_missing(t)
+            else:
+                sp = controller.update(SensorSample(t, incl_roll[i], 0.0, sig["link"][i]))
             setpoints.append(sp)
-            for spec, fields in ((tp.CYLINDER_SETPOINT, m.cylinder_setpoint(sp)),
+            recorded = sp
+            if setpoint_offset is not None and setpoint_offset[0] == i:
+                recorded = replace(sp, retraction=sp.retraction + setpoint_offset[1])
+            for spec, fields in ((tp.CYLINDER_SETPOINT, m.cylinder_setpoint(recorded)),
                                  (tp.LEVELING_STATUS, m.leveling_status(
                                      stamp, sp, controller.counters, law))):
                 if spec.name not in skip_topics:
@@ -249,8 +261,11 @@ def test_cli_analyze_and_progress(synth, tmp_path, capsys):
     assert "leveling_on: peak chassis roll" in captured.out
     assert "reading leveling_on: 100%" in captured.err
     fractions = []
-    read_bag(root / "leveling_on", progress=fractions.append)
+    read_bag(root / "leveling_on", progress=fractions.append, progress_min_messages=0)
     assert fractions == sorted(fractions) and fractions[-1] == 1.0 and len(fractions) > 10
+    short = []  # below the threshold only the end is reported
+    read_bag(root / "leveling_on", progress=short.append)
+    assert short == [1.0]
     # an earlier analysis is replaced as a whole
     assert main(["analyze", str(root / "leveling_on"), "--out", str(tmp_path / "a"),
                  "--dq-limit", "0.01"]) == 0

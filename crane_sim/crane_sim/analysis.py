@@ -103,12 +103,14 @@ def stamp_ns(stamp) -> int:
 
 
 def iter_bag(path: str | Path, required: Sequence[str], optional: Sequence[str] = (),
-             progress: Optional[ProgressFn] = None):
+             progress: Optional[ProgressFn] = None,
+             progress_min_messages: int = PROGRESS_MIN_MESSAGES):
     """Yield (topic, message) for ``required`` + ``optional`` topics, deserialized, in bag order.
 
     Every failure is a one-line :class:`BagError`: missing bag / metadata.yaml, an .mcap file
     that is truncated (no MCAP footer), corrupt data, a required topic absent or empty.
-    ``progress(fraction)`` is called while reading (fraction of the messages read, 0..1).
+    ``progress(fraction)`` is called while reading (fraction of the messages read, 0..1) when
+    the bag holds at least ``progress_min_messages`` of them, else only once at the end.
     """
     path = Path(path)
     _check_mcap_files(path)
@@ -133,7 +135,7 @@ def iter_bag(path: str | Path, required: Sequence[str], optional: Sequence[str] 
             for conn, _bag_stamp, raw in reader.messages(connections=conns):
                 msg = store.deserialize_cdr(raw, conn.msgtype)
                 done += 1
-                if progress is not None and done % step == 0:
+                if progress is not None and done % step == 0 and total >= progress_min_messages:
                     progress(min(done / total, 1.0))
                 yield conn.topic, msg
         except BagError:
@@ -171,12 +173,14 @@ def _check_mcap_files(path: Path) -> None:
 
 
 def read_bag(path: str | Path, label: Optional[str] = None,
-             progress: Optional[ProgressFn] = None) -> BagSeries:
+             progress: Optional[ProgressFn] = None,
+             progress_min_messages: int = PROGRESS_MIN_MESSAGES) -> BagSeries:
     """Read one bag into a :class:`BagSeries` (BagError on any defect, see :func:`iter_bag`)."""
     path = Path(path)
     state, setpoints, status = [], [], []
     track = None
-    for topic, msg in iter_bag(path, REQUIRED_TOPICS, (tp.TRACK.name,), progress):
+    for topic, msg in iter_bag(path, REQUIRED_TOPICS, (tp.TRACK.name,), progress,
+                                  progress_min_messages):
         if topic == tp.STATE.name:
             state.append(msg)
         elif topic == tp.CYLINDER_SETPOINT.name:
