@@ -23,8 +23,8 @@ from crane_sim import topics as tp
 from crane_sim.bag import BagError, open_reader
 from crane_sim.msgtypes import typestore
 
-#: Wheel-unloading limit dQ/Q0 (-): EN 14363:2016 6.1.5 (safety against derailment on twisted
-#: track, quasi-static), the limit of the former UIC 518 / ERRI B55 work; see docs/analysis.md.
+#: Wheel-unloading limit dQ/Q0 (-): EN 14363:2016 clause 6.1 (safety against derailment on
+#: twisted track, quasi-static), from the ORE/ERRI B55 work in UIC 518 / 530-2; docs/analysis.md.
 DQ_Q_LIMIT = 0.6
 #: rad, absolute half-width of the settling band of the chassis roll (0.1 deg)
 SETTLING_BAND_ABS = math.radians(0.1)
@@ -699,8 +699,9 @@ def analyze(bags: Sequence[str | Path], out: str | Path, opts: AnalysisOptions =
         "options": {"wheel_weight_N": opts.wheel_weight, "rear_offset_m": opts.rear_offset,
                     "dq_limit": opts.dq_limit, "settling_band_abs_deg": math.degrees(opts.band_abs),
                     "settling_band_rel": opts.band_rel},
-        "dq_limit_source": "EN 14363:2016, 6.1.5 (safety against derailment on twisted track): "
-                           "quasi-static wheel unloading dQ/Q0 <= 0.6 (from UIC 518 / ERRI B55)",
+        "dq_limit_source": "EN 14363:2016 clause 6.1 (safety against derailment on twisted "
+                           "track): quasi-static wheel unloading dQ/Q0 <= 0.6 (from ORE/ERRI B55, "
+                           "UIC 518 / 530-2)",
     })
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
