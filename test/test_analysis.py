@@ -21,7 +21,7 @@ from crane_leveling.law import LevelingParams, SensorSample, make_law
 from crane_sim import messages as m
 from crane_sim import topics as tp
 from crane_sim.analysis import AnalysisOptions, analyze, compute_metrics, read_bag
-from crane_sim.bag import BagError, BagWriter, read_messages, serialize
+from crane_sim.bag import BagWriter, read_messages, serialize
 from crane_sim.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
