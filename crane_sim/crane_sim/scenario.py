@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -108,6 +109,9 @@ class Scenario:
     solver: Any
     """``dynamics_params.load_solver_options`` result, raw dict or None."""
     source: Path
+    faults: tuple = ()
+    """``crane_sim.faults.SensorFault`` items of the ``faults:`` section (sensor faults the
+    plant injects; empty: none)."""
 
 
 def _dynamics_params():
@@ -243,7 +247,8 @@ def load_scenario(path: str | Path) -> Scenario:
     track = parse_track(sec.section("track"))
 
     vehicle_name = sec.string("vehicle")
-    vehicle_path = (path.parent / vehicle_name)
+    # normalized, so that error messages name the file plainly (no "scenarios/../")
+    vehicle_path = Path(os.path.normpath(path.parent / vehicle_name))
     if not vehicle_path.is_file():
         raise sec.error("vehicle", f"vehicle file not found: {vehicle_path}")
     vehicle = load_vehicle(vehicle_path)
@@ -282,6 +287,8 @@ def load_scenario(path: str | Path) -> Scenario:
 
     load = _delegate(sec, "load", "load_load_case")
     solver = _delegate(sec, "solver", "load_solver_options")
+    from crane_sim.faults import parse_faults
+    faults = parse_faults(sec.raw("faults", None), path, sec.key("faults"), ts)
     sec.done()
     return Scenario(track, vehicle, speed, ts, duration, init, Leveling(enabled, law),
-                    load, solver, path)
+                    load, solver, path, faults)
