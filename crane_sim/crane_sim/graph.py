@@ -127,7 +127,8 @@ def run_graph(scenario_path: str | Path, out: str | Path, *, mode: str, leveling
             controller = start_node("controller", "crane_leveling.controller_node", {
                 "ts": params.ts, "h_g": params.h_g, "stroke_limit": params.stroke_limit,
                 "rate_limit": params.rate_limit, "leveling_enabled": leveling, "law": law,
-                "stale_timeout": 0.0 if mode == "lockstep" else params.ts * 2.5,
+                "stale_timeout": params.stale_timeout, "max_sample_step": params.max_sample_step,
+                "stuck_samples": params.stuck_samples,
                 "use_sim_time": True}, env, log_dir)
             procs.append(controller)
             plant_params = {"scenario": str(Path(scenario_path).resolve()), "mode": mode,

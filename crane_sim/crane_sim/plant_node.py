@@ -70,6 +70,10 @@ class PlantNode(Node):
             raise ConfigError("<parameters>", "mode", f"must be one of {', '.join(MODES)} (got {self.mode!r})")
         self.scenario = load_scenario(path)
         self.plant = CranePlant(self.scenario)
+        from crane_sim.faults import SensorFaultInjector
+        self.faults = SensorFaultInjector(self.scenario.faults, self.scenario.ts)
+        self.awaited = None       # lockstep: sample whose setpoint to wait for (None: hold)
+        self.last_awaited = None
         duration = self.get_parameter("duration").value
         self.end_time = duration if duration > 0 else None
         self.ts = self.scenario.ts
@@ -100,7 +104,10 @@ class PlantNode(Node):
 
     def publish_sample(self, sensors, state) -> m.Stamp:
         stamp = m.Stamp.from_seconds(self.plant.time)
-        self.publish(runner.plant_messages(stamp, sensors, state))
+        items = runner.plant_messages(stamp, sensors, state, self.faults)
+        self.publish(items)
+        self.awaited = runner.awaited_sample(items, self.last_awaited)
+        self.last_awaited = self.awaited or self.last_awaited
         return stamp
 
     def publish_status(self, stamp: m.Stamp, detail: str) -> None:
@@ -165,18 +172,21 @@ class PlantNode(Node):
 
     def run_lockstep(self) -> None:
         timeout = self.get_parameter("setpoint_timeout").value
-        stamp = self.publish_sample(self.plant.sample(), self.plant.state)
+        self.publish_sample(self.plant.sample(), self.plant.state)
         while not self.finished:
             deadline = time.monotonic() + timeout
-            setpoint = self._take_setpoint(stamp)
-            while setpoint is None:
+            stamp = self.awaited
+            # No new sensor sample went out (faults: dropped or delayed): nothing to wait for,
+            # hold the last target, as run_offline does.
+            setpoint = None if stamp is None else self._take_setpoint(stamp)
+            while setpoint is None and stamp is not None:
                 if time.monotonic() > deadline:
                     raise TimeoutError(f"plant: no setpoint for sample {stamp.seconds:.3f} s "
                                        f"within setpoint_timeout = {timeout} s (controller gone?)")
                 self.executor_.spin_once(timeout_sec=0.05)
                 setpoint = self._take_setpoint(stamp)
             result = runner.apply_setpoint(self.plant, setpoint)
-            stamp = self.publish_sample(result.sensors, result.state)
+            self.publish_sample(result.sensors, result.state)
 
     def run_realtime(self) -> None:
         lock_after = self.get_parameter("lock_after_missed").value

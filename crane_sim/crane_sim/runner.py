@@ -24,12 +24,39 @@ from crane_sim.bag import BagWriter, remove_bag, serialize
 Message = tuple[tp.TopicSpec, dict]
 
 
-def plant_messages(stamp: m.Stamp, sensors, state) -> list[Message]:
-    """Messages of one plant sample, in publication order (clock first)."""
+def plant_messages(stamp: m.Stamp, sensors, state, faults=None) -> list[Message]:
+    """Messages of one plant sample, in publication order (clock first).
+
+    ``faults``: a :class:`crane_sim.faults.SensorFaultInjector` (the scenario's ``faults:``);
+    it changes only the sensor messages (dropped, delayed, values faulted), never the state.
+    """
+    if not faults:
+        return [(tp.CLOCK, m.clock(stamp)),
+                (tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
+                (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors)),
+                (tp.STATE, m.crane_state(stamp, state))]
+    readings = faults.readings(stamp.nanoseconds, sensors)
     return [(tp.CLOCK, m.clock(stamp)),
-            (tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
-            (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors)),
+            *[(tp.INCLINOMETER, m.inclinometer(m.Stamp(r.stamp_ns), r))
+              for r in readings["inclinometer"]],
+            *[(tp.LINKAGE_ANGLE, m.linkage_angle(m.Stamp(r.stamp_ns), r))
+              for r in readings["linkage"]],
             (tp.STATE, m.crane_state(stamp, state))]
+
+
+SENSOR_CHANNELS = {tp.INCLINOMETER.name: "inclinometer", tp.LINKAGE_ANGLE.name: "linkage"}
+
+
+def awaited_sample(items: list[Message], last_awaited: m.Stamp | None) -> m.Stamp | None:
+    """The sample whose setpoint the lockstep plant waits for after publishing ``items``: the
+    newest sensor stamp among them, if newer than the last one awaited; None (do not wait,
+    hold the last target) when no sensor message of a new sample went out (dropped, delayed)."""
+    stamps = [fields["header"]["stamp"] for spec, fields in items if spec.name in SENSOR_CHANNELS]
+    newest = max(stamps, key=lambda s: s.nanoseconds, default=None)
+    if newest is None or (last_awaited is not None
+                          and newest.nanoseconds <= last_awaited.nanoseconds):
+        return None
+    return newest
 
 
 def controller_messages(setpoint, counters, law_name: str) -> list[Message]:
@@ -47,6 +74,14 @@ def to_law_sample(stamp: m.Stamp, sensors):
                         linkage_angle=float(sensors.linkage_angle))
 
 
+#: stale_timeout in periods, all modes (realtime jitter allowance; docs/reliability.md)
+STALE_PERIODS = 2.5
+#: rad, the controller's plausibility limit per period (7 x the largest step in the paper run)
+MAX_SAMPLE_STEP = 0.02
+#: samples of a bit-identical reading that make it stuck
+STUCK_SAMPLES = 10
+
+
 def leveling_params(scenario, enabled: bool | None = None, law: str | None = None, **overrides):
     """The controller parameters that go with a scenario: ts from the scenario, h_g and the
     stroke and rate limits from the vehicle's leveling geometry."""
@@ -57,7 +92,10 @@ def leveling_params(scenario, enabled: bool | None = None, law: str | None = Non
                   rate_limit=dyn.rate_limit,
                   enabled=scenario.leveling.enabled if enabled is None else enabled,
                   law=scenario.leveling.law if law is None else law,
-                  stale_timeout=0.0)  # offline there is no wall clock to be stale against
+                  # the simulator's monitoring: a sample older than 2.5 periods on receipt
+                  # (sim time) is stale, plausibility checks on (docs/reliability.md)
+                  stale_timeout=STALE_PERIODS * scenario.ts, max_sample_step=MAX_SAMPLE_STEP,
+                  stuck_samples=STUCK_SAMPLES)
     values.update(overrides)
     return LevelingParams(**values)
 
@@ -86,11 +124,14 @@ def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law:
     The bag is removed again if the run fails, so no half-written output is left.
     """
     from crane_leveling.law import make_law
+    from crane_sim.faults import OfflinePairing, SensorFaultInjector, SensorReading
     from crane_sim.plant import CranePlant
 
     plant = CranePlant(scenario)
+    injector = SensorFaultInjector(getattr(scenario, "faults", ()), scenario.ts)
     params = leveling_params(scenario, leveling, law)
     controller = make_law(params)
+    pairing = OfflinePairing(controller)   # the controller node's pairing, without DDS
     out = Path(out)
     bag = BagWriter(out)
     failures = 0
@@ -105,14 +146,34 @@ def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law:
         start = m.Stamp.from_seconds(plant.time)
         write([(tp.TRACK, m.track_profile(start, scenario.track))])
         stamp, sensors, state = start, plant.sample(), plant.state
+        last_awaited = None
+        answers: dict[int, object] = {}
+
+        def answer(sample_ns: int, setpoint) -> None:
+            write(controller_messages(setpoint, controller.counters, params.law))
+            answers[sample_ns] = setpoint
+
         while True:
-            write(plant_messages(stamp, sensors, state))
+            items = plant_messages(stamp, sensors, state, injector)
+            write(items)
             samples += 1
             if progress is not None:
                 progress(plant.time)
-            # The controller answers every sample, the last one too (it cannot know it is last).
-            setpoint = controller.update(to_law_sample(stamp, sensors))
-            write(controller_messages(setpoint, controller.counters, params.law))
+            # The controller answers every sample it gets, the last one too (it cannot know
+            # it is last); `now` is the sim clock of this period (staleness of delayed data).
+            answers.clear()
+            for spec, fields in items:
+                channel = SENSOR_CHANNELS.get(spec.name)
+                if channel is not None:
+                    pairing.deliver(channel, SensorReading(
+                        fields["header"]["stamp"].nanoseconds, fields.get("roll", 0.0),
+                        fields.get("pitch", 0.0), fields.get("angle", 0.0)), stamp.seconds, answer)
+            pairing.expire(answer)
+            awaited = awaited_sample(items, last_awaited)
+            setpoint = None
+            if awaited is not None:
+                last_awaited = awaited
+                setpoint = answers.get(awaited.nanoseconds)
             if plant.finished:
                 break
             result = apply_setpoint(plant, setpoint)
