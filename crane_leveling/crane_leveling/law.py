@@ -131,9 +131,10 @@ class LevelingParams:
     max_sample_step: plausibility check, rad: a roll or linkage value that moved more than this
     from the previous sample (one period earlier) is implausible (spike, bias step, noise
     burst): hold. 0 disables (the default; the simulator sets 0.02).
-    stuck_samples: a sensor reading bit-identical for this many consecutive samples is stuck
-    (the roll: always; the linkage: only counted while the commanded target moved in the
-    period before, since a held cylinder legitimately gives a constant linkage): hold.
+    stuck_samples: a sensor reading bit-identical for this many consecutive samples while it
+    should have moved is stuck: the roll while the linkage angle changed, the linkage while
+    the commanded target moved in the period before (a held cylinder, or a crane at rest on a
+    straight, legitimately reads constant): hold.
     0 disables (the default; the simulator sets 10).
     """
 
@@ -262,14 +263,20 @@ class LevelingLaw:
         if prev is None:
             return None
         if p.stuck_samples > 0:
-            self._roll_same = self._roll_same + 1 if sample.roll == prev.roll else 0
+            # Counted only while the signal should have moved: the chassis roll with the
+            # linkage (chassis roll = plate roll + linkage), the linkage with the cylinder.
+            # A crane at rest on a straight reads exactly constant, and that is no fault.
+            if sample.roll != prev.roll:
+                self._roll_same = 0
+            elif sample.linkage_angle != prev.linkage_angle:
+                self._roll_same += 1
             if sample.linkage_angle != prev.linkage_angle:
                 self._link_stuck = 0
             elif self._last_move:
                 self._link_stuck += 1
             if self._roll_same >= p.stuck_samples - 1:
-                return (f"inclinometer roll stuck at {sample.roll:.6g} rad for "
-                        f"{self._roll_same + 1} samples")
+                return (f"inclinometer roll stuck at {sample.roll:.6g} rad while the linkage "
+                        f"moved ({self._roll_same + 1} samples)")
             if self._link_stuck >= p.stuck_samples - 1:
                 return (f"linkage angle stuck at {sample.linkage_angle:.6g} rad while the "
                         f"cylinder moved ({self._link_stuck + 1} samples)")
