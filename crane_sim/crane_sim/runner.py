@@ -137,9 +137,10 @@ def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law:
     failures = 0
     samples = 0
     try:
-        def write(items: list[Message]) -> None:
+        def write(items: list[Message], at: m.Stamp | None = None) -> None:
+            # at: publication time (a delayed sensor message carries an older stamp)
             for spec, fields in items:
-                stamp = _stamp_of(fields)
+                stamp = at or _stamp_of(fields)
                 bag.write(spec.name, stamp.nanoseconds,
                           serialize(m.to_rosbags(spec.msgtype, fields), spec.msgtype))
 
@@ -155,7 +156,7 @@ def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law:
 
         while True:
             items = plant_messages(stamp, sensors, state, injector)
-            write(items)
+            write(items, at=stamp)
             samples += 1
             if progress is not None:
                 progress(plant.time)
