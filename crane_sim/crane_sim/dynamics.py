@@ -9,6 +9,7 @@ inside CasADi (one call per step).
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import math
 import os
@@ -168,16 +169,13 @@ class CraneDynamics:
         return float(T), float(V)
 
     def outputs(self, q, qd, u, ud) -> ForceOutputs:
-        out = self.functions["outputs"](q, qd, u, ud, np.zeros(N_U), self.p)
         (primary, secondary, hinge, _moment, roll, pitch, plate_roll, linkage,
-         _compression, cg, _rise) = out
+         _compression, cg, _rise) = self._outputs_raw(q, qd, u, ud)
         return ForceOutputs(
-            primary_force=primary.full().reshape(8, 2),
-            secondary_force=secondary.full().reshape(2, 4),
-            hinge_angle=hinge.full().reshape(-1),
-            chassis_roll=float(roll), chassis_pitch=float(pitch),
-            arc_plate_roll=float(plate_roll), linkage_angle=float(linkage),
-            chassis_cg=cg.full().reshape(-1))
+            primary_force=primary.reshape(8, 2), secondary_force=secondary.reshape(2, 4),
+            hinge_angle=hinge.reshape(-1), chassis_roll=float(roll[0, 0]),
+            chassis_pitch=float(pitch[0, 0]), arc_plate_roll=float(plate_roll[0, 0]),
+            linkage_angle=float(linkage[0, 0]), chassis_cg=cg.reshape(-1))
 
     def static_equilibrium(self, u, q0=None, tol: float = 1e-9, max_iter: int = 50) -> np.ndarray:
         """q with F(q, 0, u, 0, 0) = 0 by Newton's method (damped on divergence)."""
@@ -194,30 +192,202 @@ class CraneDynamics:
                 break
         return q
 
-    # -- one Dormand-Prince step inside CasADi ------------------------------------------
+    # -- Dormand-Prince over one sampling period ---------------------------------------
     def dopri_function(self) -> ca.Function:
-        """``step(x, tau, h, coeffs, d0, d_rate, p) -> (x_new, err)``.
+        """``step(x, k_start, tau, h, coeffs, d0, d_rate, p) -> (x_new, err, k_end)``.
 
-        One Dormand-Prince 5(4) step of x = [q, q'] from period time ``tau`` with step
-        ``h``; the wheelset channels follow the quintic ``coeffs`` (40, 6) in period
-        time and d moves linearly ``d0 + d_rate tau``. ``err`` is x5 - x4.
+        One Dormand-Prince 5(4) step of x = [q, q'] from period time ``tau`` (s) with step
+        ``h`` (s); ``k_start`` is x' at (tau, x) (first-same-as-last: the previous accepted
+        step's ``k_end``), ``k_end`` is x' at (tau + h, x_new). The wheelset channels
+        follow the quintic ``coeffs`` (40, 6) in period time and d moves linearly
+        ``d0 + d_rate tau`` (m). ``err`` is x5 - x4.
         """
+        return self.period_integrator().step
+
+    def period_integrator(self) -> "PeriodIntegrator":
+        """The adaptive Dormand-Prince integrator of one sampling period (compiled C when
+        a C compiler works; built once per process and h_g)."""
         if self._dopri is None:
-            self._dopri = _dopri_cache.get(self.h_g)
+            self._dopri = _integrator_cache.get(self.h_g)
             if self._dopri is None:
-                dopri = _build_dopri(self.functions["accel"], self.h_g)
-                self._dopri = _dopri_cache[self.h_g] = _compiled(dopri) or dopri
+                self._dopri = _integrator_cache[self.h_g] = PeriodIntegrator(self.functions,
+                                                                             self.h_g)
         return self._dopri
 
+    def _outputs_raw(self, q, qd, u, ud):
+        """The 11 outputs of the ``outputs`` function as numpy arrays (compiled if available)."""
+        compiled = self.period_integrator().outputs_c
+        if compiled is not None:
+            return compiled(q, qd, u, ud, _ZERO_U, self.p)
+        return [o.full() for o in self.functions["outputs"](q, qd, u, ud, _ZERO_U, self.p)]
 
-_dopri_cache: dict[float, ca.Function] = {}
+
+_ZERO_U = np.zeros(N_U)
+
+_integrator_cache: dict[float, "PeriodIntegrator"] = {}
 
 CODEGEN_ENV = "CRANE_SIM_CODEGEN"
 """set to 0 to evaluate the step with CasADi's virtual machine instead of compiled C."""
 
+MAX_STEPS_PER_PERIOD = 100000
+"""attempted steps after which an integration of one period counts as failed."""
 
-def _compiled(function: ca.Function) -> ca.Function | None:
-    """The function as compiled C (gcc, -O2), cached on disk by the code's hash.
+
+@dataclass
+class PeriodResult:
+    """Outcome of integrating one sampling period."""
+
+    x: np.ndarray | None
+    """(14,) [q, q'] at the period end; None if the integration failed."""
+    step_size: float
+    """s, proposed first step of the next period (0: none learned yet)."""
+    accepted: int
+    """accepted steps."""
+    rejected: int
+    """rejected steps."""
+    rhs_evaluations: int
+    """evaluations of x' = f(t, x) (7 stages, the last one reused by the next step)."""
+
+
+class PeriodIntegrator:
+    """Adaptive Dormand-Prince 5(4) over one sampling period.
+
+    Step control: RMS norm of err / (atol + rtol max(|x|, |x_new|)), accept at <= 1,
+    factor 0.9 norm^(-1/5) within [0.2, 5], steps at most ``max_step``; the last accepted
+    step's size (unless clipped to the period end) seeds the next period. First same as
+    last: the 7th stage of an accepted step is the next step's first, so a step costs 6
+    evaluations after the first one of the period.
+
+    With a C compiler the whole period loop runs in C (``crane_dopri_period``, generated
+    with the CasADi code of the step and called through ctypes): one call per period.
+    Without one (or with CRANE_SIM_CODEGEN=0) the same loop runs in Python around
+    CasADi's virtual machine.
+    """
+
+    def __init__(self, functions: dict, h_g: float):
+        self.step = _build_dopri(functions["accel"], h_g)
+        self.rhs = _build_rhs(functions["accel"], h_g)
+        self.outputs_c = None
+        self._period_c = None
+        library = _compiled([self.step, self.rhs, functions["outputs"]], _PERIOD_DRIVER_C)
+        if library is not None:
+            path, handle = library
+            self.step = ca.external(self.step.name(), path)
+            self.rhs = ca.external(self.rhs.name(), path)
+            self.outputs_c = _CFunction(handle, functions["outputs"])
+            self._period_c = handle.crane_dopri_period
+            self._period_c.restype = ctypes.c_int
+            self._period_c.argtypes = [ctypes.c_void_p] * 7
+            self._buffers = dict(x0=np.zeros(2 * N_Q), coeffs=np.zeros((6, N_CHANNELS)),
+                                 settings=np.zeros(6), p=np.zeros(model.N_P),
+                                 x_out=np.zeros(2 * N_Q), step_size=np.zeros(1),
+                                 counts=np.zeros(3, np.int64))
+            b = self._buffers
+            self._pointers = [b[k].ctypes.data for k in ("x0", "coeffs", "settings", "p",
+                                                         "x_out", "step_size", "counts")]
+
+    @property
+    def compiled(self) -> bool:
+        """True when the period loop runs in compiled C."""
+        return self._period_c is not None
+
+    def __call__(self, x0, coeffs, d0: float, d_rate: float, p, ts: float, rtol: float,
+                 atol: float, max_step: float, step_size: float | None,
+                 force_python: bool = False) -> PeriodResult:
+        """Integrate x0 over (0, ts) s; ``coeffs`` (40, 6) quintic wheelset channels in
+        period time, d = d0 + d_rate tau (m, m/s), ``p`` the parameter vector."""
+        if self._period_c is not None and not force_python:
+            b = self._buffers
+            b["x0"][:] = x0
+            b["coeffs"][:] = np.asarray(coeffs).T   # CasADi matrices are column-major
+            b["settings"][:] = (d0, d_rate, ts, rtol, atol, max_step)
+            b["p"][:] = p
+            b["step_size"][0] = step_size or 0.0
+            status = self._period_c(*self._pointers)
+            accepted, rejected, nfev = (int(v) for v in b["counts"])
+            return PeriodResult(b["x_out"].copy() if status == 0 else None,
+                                float(b["step_size"][0]), accepted, rejected, nfev)
+        return self._python_period(x0, coeffs, d0, d_rate, p, ts, rtol, atol, max_step,
+                                   step_size or 0.0)
+
+    def _python_period(self, x0, coeffs, d0, d_rate, p, ts, rtol, atol, max_step, step_size):
+        """The loop of ``crane_dopri_period`` in Python (one CasADi call per step)."""
+        x = np.asarray(x0, float)
+        k = self.rhs(x, 0.0, coeffs, d0, d_rate, p).full().reshape(-1)
+        accepted = rejected = 0
+        nfev = 1
+        h = min(step_size or 0.25 * ts, max_step)
+        tau = 0.0
+        for _ in range(MAX_STEPS_PER_PERIOD):
+            if tau >= ts - 1e-12:
+                return PeriodResult(x, step_size, accepted, rejected, nfev)
+            h = min(h, ts - tau)
+            out_x, out_err, out_k = self.step(x, k, tau, h, coeffs, d0, d_rate, p)
+            nfev += 6
+            x_new = out_x.full().reshape(-1)
+            err = out_err.full().reshape(-1)
+            scale = atol + rtol * np.maximum(np.abs(x), np.abs(x_new))
+            norm = math.sqrt(float(np.sum((err / scale) ** 2)) / len(x))
+            if not math.isfinite(norm):
+                norm = 1e10
+            if norm <= 1.0:
+                tau += h
+                x, k = x_new, out_k.full().reshape(-1)
+                accepted += 1
+                factor = 5.0 if norm == 0 else min(5.0, 0.9 * norm ** -0.2)
+                if h < ts - tau or tau >= ts - 1e-12:   # do not learn from a clipped last step
+                    step_size = min(h * factor, max_step)
+                h = min(h * factor, max_step)
+            else:
+                rejected += 1
+                h = h * max(0.2, 0.9 * norm ** -0.2)
+                if h < 1e-10:
+                    break
+        return PeriodResult(None, step_size, accepted, rejected, nfev)
+
+
+class _CFunction:
+    """A CasADi-generated C function called through ctypes with preallocated buffers;
+    much less call overhead than ``ca.external``. Returns dense (rows, cols) arrays."""
+
+    def __init__(self, handle, function: ca.Function):
+        name = function.name()
+        self._fn = getattr(handle, name)
+        self._fn.restype = ctypes.c_int
+        self._fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+        for i in range(function.n_in()):
+            if not function.sparsity_in(i).is_dense():
+                raise RuntimeError(f"{name}: input {i} is not dense")
+        self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
+        self._in = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+        self._sparsity_out = [function.sparsity_out(i) for i in range(function.n_out())]
+        self._out = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        self._arg = (ctypes.c_void_p * max(1, function.sz_arg()))(
+            *[a.ctypes.data for a in self._in])
+        self._res = (ctypes.c_void_p * max(1, function.sz_res()))(
+            *[r.ctypes.data for r in self._out])
+        self._iw = np.zeros(max(1, function.sz_iw()), np.int64)
+        self._w = np.zeros(max(1, function.sz_w()))
+        self._work = (self._iw.ctypes.data, self._w.ctypes.data)
+
+    def __call__(self, *inputs) -> list[np.ndarray]:
+        for buf, (rows, cols), value in zip(self._in, self._in_shapes, inputs):
+            value = np.asarray(value, float)
+            buf[:] = value.reshape(-1) if cols == 1 else value.reshape(rows, cols).ravel("F")
+        if self._fn(self._arg, self._res, *self._work, 0):
+            raise RuntimeError("compiled function failed")
+        outs = []
+        for sp, nz in zip(self._sparsity_out, self._out):
+            if sp.is_dense():
+                outs.append(nz.reshape(sp.size2(), sp.size1()).T.copy())
+            else:
+                outs.append(ca.DM(sp, nz).full())
+        return outs
+
+
+def _compiled(functions: list[ca.Function], extra_c: str = ""):
+    """The functions (plus ``extra_c``) as one compiled C library (gcc, -O2), cached on disk
+    by the code's hash; returns (path, ctypes handle).
 
     About 5x faster than CasADi's virtual machine. Returns None (caller falls back
     to the virtual machine) when disabled, or when no C compiler works.
@@ -227,20 +397,23 @@ def _compiled(function: ca.Function) -> ca.Function | None:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             gen = ca.CodeGenerator("crane_dopri.c")
-            gen.add(function)
+            for function in functions:
+                gen.add(function)
             gen.generate(tmp + os.sep)
-            code = Path(tmp, "crane_dopri.c").read_bytes()
+            source = Path(tmp, "crane_dopri.c")
+            source.write_text(source.read_text() + extra_c)
+            code = source.read_bytes()
             digest = hashlib.sha256(code + ca.__version__.encode()).hexdigest()[:16]
             cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
             cache.mkdir(parents=True, exist_ok=True)
-            library = cache / f"{function.name()}_{digest}.so"
+            library = cache / f"crane_period_{digest}.so"
             if not library.exists():
                 partial = Path(tmp, library.name)
-                subprocess.run(["gcc", "-shared", "-fPIC", "-O2", str(Path(tmp, "crane_dopri.c")),
+                subprocess.run(["gcc", "-shared", "-fPIC", "-O2", str(source),
                                 "-o", str(partial), "-lm"], check=True, capture_output=True,
                                timeout=300)
                 shutil.move(str(partial), library)   # atomic enough: same name, same content
-        return ca.external(function.name(), str(library))
+        return str(library), ctypes.CDLL(str(library))
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return None
 
@@ -251,16 +424,13 @@ _DP_A = ((),
          (3 / 40, 9 / 40),
          (44 / 45, -56 / 15, 32 / 9),
          (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
-         (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
-         (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84))
+         (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656))
 _DP_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
 _DP_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
 
 
-def _build_dopri(accel: ca.Function, h_g: float) -> ca.Function:
-    x = ca.MX.sym("x", 2 * N_Q)
-    tau0 = ca.MX.sym("tau")
-    h = ca.MX.sym("h")
+def _rhs_builder(accel: ca.Function, h_g: float):
+    """Symbols and x' = f(tau, x) of the period (wheelset quintics, d linear)."""
     coeffs = ca.MX.sym("coeffs", N_CHANNELS, 6)
     d0 = ca.MX.sym("d0")
     d_rate = ca.MX.sym("d_rate")
@@ -282,14 +452,123 @@ def _build_dopri(accel: ca.Function, h_g: float) -> ca.Function:
         qdd = accel(state[:N_Q], state[N_Q:], u, ud, udd, p)
         return ca.vertcat(state[N_Q:], qdd)
 
-    stages = []
-    for i in range(7):
+    return coeffs, d0, d_rate, p, rhs
+
+
+def _build_rhs(accel: ca.Function, h_g: float) -> ca.Function:
+    coeffs, d0, d_rate, p, rhs = _rhs_builder(accel, h_g)
+    x = ca.MX.sym("x", 2 * N_Q)
+    tau = ca.MX.sym("tau")
+    return ca.Function("dopri_rhs", [x, tau, coeffs, d0, d_rate, p], [rhs(tau, x)],
+                       ["x", "tau", "coeffs", "d0", "d_rate", "p"], ["xdot"])
+
+
+def _build_dopri(accel: ca.Function, h_g: float) -> ca.Function:
+    coeffs, d0, d_rate, p, rhs = _rhs_builder(accel, h_g)
+    x = ca.MX.sym("x", 2 * N_Q)
+    k_start = ca.MX.sym("k_start", 2 * N_Q)
+    tau0 = ca.MX.sym("tau")
+    h = ca.MX.sym("h")
+    stages = [k_start]
+    for i in range(1, 6):
         xi = x
         for a, k in zip(_DP_A[i], stages):
             if a != 0.0:
                 xi = xi + h * a * k
         stages.append(rhs(tau0 + _DP_C[i] * h, xi))
     x5 = x + h * sum(b * k for b, k in zip(_DP_B5, stages) if b != 0.0)
+    stages.append(rhs(tau0 + h, x5))                  # first same as last
     x4 = x + h * sum(b * k for b, k in zip(_DP_B4, stages) if b != 0.0)
-    return ca.Function("dopri_step", [x, tau0, h, coeffs, d0, d_rate, p], [x5, x5 - x4],
-                       ["x", "tau", "h", "coeffs", "d0", "d_rate", "p"], ["x_new", "err"])
+    return ca.Function("dopri_step", [x, k_start, tau0, h, coeffs, d0, d_rate, p],
+                       [x5, x5 - x4, stages[-1]],
+                       ["x", "k_start", "tau", "h", "coeffs", "d0", "d_rate", "p"],
+                       ["x_new", "err", "k_end"])
+
+
+_PERIOD_DRIVER_C = r"""
+/* ---- crane_sim: the adaptive Dormand-Prince loop of one sampling period (see
+   crane_sim.dynamics.PeriodIntegrator; keep in step with _python_period) ---- */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#define CRANE_NX 14
+#define CRANE_MAX_STEPS 100000
+
+/* settings: d0 (m), d_rate (m/s), ts (s), rtol, atol, max_step (s).
+   step_size: in: first step (0: ts/4), out: proposal for the next period.
+   counts: out: accepted steps, rejected steps, rhs evaluations. Returns 0 on success. */
+CASADI_SYMBOL_EXPORT int crane_dopri_period(const casadi_real* x0, const casadi_real* coeffs,
+    const casadi_real* settings, const casadi_real* p, casadi_real* x_out,
+    casadi_real* step_size, long long* counts) {
+  const casadi_real d0 = settings[0], d_rate = settings[1], ts = settings[2];
+  const casadi_real rtol = settings[3], atol = settings[4], max_step = settings[5];
+  casadi_real x[CRANE_NX], k[CRANE_NX], x_new[CRANE_NX], err[CRANE_NX], k_new[CRANE_NX];
+  casadi_real tau = 0.0, h, norm, factor, sum, scale, e, ax, an;
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, a2, r2, iw2, w2, it, i;
+  const casadi_real** arg; casadi_real** res; casadi_int* iw; casadi_real* w;
+  int status = 1;
+  dopri_step_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  dopri_rhs_work(&a2, &r2, &iw2, &w2);
+  if (a2 > sz_arg) sz_arg = a2;
+  if (r2 > sz_res) sz_res = r2;
+  if (iw2 > sz_iw) sz_iw = iw2;
+  if (w2 > sz_w) sz_w = w2;
+  arg = (const casadi_real**) malloc((sz_arg + 8) * sizeof(casadi_real*));
+  res = (casadi_real**) malloc((sz_res + 3) * sizeof(casadi_real*));
+  iw = (casadi_int*) malloc((sz_iw + 1) * sizeof(casadi_int));
+  w = (casadi_real*) malloc((sz_w + 1) * sizeof(casadi_real));
+  counts[0] = counts[1] = counts[2] = 0;
+  if (!arg || !res || !iw || !w) goto done;
+  memcpy(x, x0, sizeof x);
+  arg[0] = x; arg[1] = &tau; arg[2] = coeffs; arg[3] = &d0; arg[4] = &d_rate; arg[5] = p;
+  res[0] = k;
+  if (dopri_rhs(arg, res, iw, w, 0)) goto done;
+  counts[2] += 1;
+  h = *step_size > 0 ? *step_size : 0.25 * ts;
+  if (max_step < h) h = max_step;
+  for (it = 0; it < CRANE_MAX_STEPS; ++it) {
+    if (tau >= ts - 1e-12) {
+      memcpy(x_out, x, sizeof x);
+      status = 0;
+      goto done;
+    }
+    if (ts - tau < h) h = ts - tau;
+    arg[0] = x; arg[1] = k; arg[2] = &tau; arg[3] = &h; arg[4] = coeffs; arg[5] = &d0;
+    arg[6] = &d_rate; arg[7] = p;
+    res[0] = x_new; res[1] = err; res[2] = k_new;
+    if (dopri_step(arg, res, iw, w, 0)) goto done;
+    counts[2] += 6;
+    sum = 0.0;
+    for (i = 0; i < CRANE_NX; ++i) {
+      ax = fabs(x[i]); an = fabs(x_new[i]);
+      scale = atol + rtol * (ax > an ? ax : an);
+      e = err[i] / scale;
+      sum += e * e;
+    }
+    norm = sqrt(sum / CRANE_NX);
+    if (!isfinite(norm)) norm = 1e10;
+    if (norm <= 1.0) {
+      tau += h;
+      memcpy(x, x_new, sizeof x);
+      memcpy(k, k_new, sizeof k);
+      counts[0] += 1;
+      factor = norm == 0.0 ? 5.0 : 0.9 * pow(norm, -0.2);
+      if (factor > 5.0) factor = 5.0;
+      if (h < ts - tau || tau >= ts - 1e-12) {   /* do not learn from a clipped last step */
+        *step_size = h * factor;
+        if (max_step < *step_size) *step_size = max_step;
+      }
+      h = h * factor;
+      if (max_step < h) h = max_step;
+    } else {
+      counts[1] += 1;
+      factor = 0.9 * pow(norm, -0.2);
+      h = h * (factor > 0.2 ? factor : 0.2);
+      if (h < 1e-10) goto done;
+    }
+  }
+done:
+  free(arg); free(res); free(iw); free(w);
+  return status;
+}
+"""

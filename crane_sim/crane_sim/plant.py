@@ -120,8 +120,10 @@ class CranePlant:
         self.ts = float(scenario.ts)
         self.duration = float(scenario.duration)
         self.trajectory = trajectory if trajectory is not None else _default_trajectory(scenario)
+        self._integrator = None
         if self.solver.method == "RK45":
-            self.dynamics.dopri_function()   # generate/compile/load now, not inside a real-time period
+            # generate/compile/load now, not inside a real-time period
+            self._integrator = self.dynamics.period_integrator()
         self.reset()
 
     # -- state ----------------------------------------------------------------------
@@ -134,6 +136,8 @@ class CranePlant:
         self.integrator_ok = True
         self.rhs_evaluations = 0
         self.steps = 0
+        self.integrator_steps = 0
+        self.rejected_steps = 0
         self._step_size = None
         self._motion = self.trajectory.at(0.0)
         u, _, _ = self.dynamics.inputs(self._motion)
@@ -198,44 +202,22 @@ class CranePlant:
         return StepResult(self._sensors, self._state)
 
     def _dopri_period(self, x0, motion0, motion1, d0, d_rate):
-        """Adaptive Dormand-Prince 5(4) over one period, one CasADi call per step."""
+        """Adaptive Dormand-Prince 5(4) over one period (one compiled call per period)."""
         ts, opts = self.ts, self.solver
         p0, v0, a0 = motion_channels(motion0)
         p1, v1, a1 = motion_channels(motion1)
         # keep yaw continuous across a +-pi wrap
         yaw = slice(3, None, 5)
-        p1 = p1.copy()
         p1[yaw] = p0[yaw] + (p1[yaw] - p0[yaw] + np.pi) % (2 * np.pi) - np.pi
         coeffs = quintic_hermite(p0, v0, a0, p1, v1, a1, ts)
-        step_fn = self.dynamics.dopri_function()
-        p = self.dynamics.p
         max_step = min(ts, opts.max_step or ts)
-        h = min(self._step_size or 0.25 * ts, max_step)
-        tau, x = 0.0, x0
-        for _ in range(100000):
-            if tau >= ts - 1e-12:
-                return x
-            h = min(h, ts - tau)
-            out_x, out_err = step_fn(x, tau, h, coeffs, d0, d_rate, p)
-            self.rhs_evaluations += 6
-            x_new = out_x.full().reshape(-1)
-            err = out_err.full().reshape(-1)
-            scale = opts.atol + opts.rtol * np.maximum(np.abs(x), np.abs(x_new))
-            norm = math.sqrt(float(np.mean((err / scale) ** 2)))
-            if not math.isfinite(norm):
-                norm = 1e10
-            if norm <= 1.0:
-                tau += h
-                x = x_new
-                factor = 5.0 if norm == 0 else min(5.0, 0.9 * norm ** -0.2)
-                if h < ts - tau or tau >= ts - 1e-12:   # do not learn from a clipped last step
-                    self._step_size = min(h * factor, max_step)
-                h = min(h * factor, max_step)
-            else:
-                h = h * max(0.2, 0.9 * norm ** -0.2)
-                if h < 1e-10:
-                    return None
-        return None
+        result = self._integrator(x0, coeffs, d0, d_rate, self.dynamics.p, ts, opts.rtol,
+                                  opts.atol, max_step, self._step_size)
+        self.rhs_evaluations += result.rhs_evaluations
+        self.integrator_steps += result.accepted
+        self.rejected_steps += result.rejected
+        self._step_size = result.step_size or None
+        return result.x
 
     def _scipy_period(self, x0, t0, d0, d_rate):
         """scipy.integrate.solve_ivp over one period with the exact trajectory inputs."""
@@ -254,6 +236,7 @@ class CranePlant:
             kwargs["max_step"] = self.solver.max_step
         sol = solve_ivp(rhs, (t0, t0 + self.ts), x0, **kwargs)
         self.rhs_evaluations += int(sol.nfev)
+        self.integrator_steps += len(sol.t) - 1
         return sol.y[:, -1] if sol.success else None
 
     # -- outputs --------------------------------------------------------------------
