@@ -237,3 +237,52 @@ class OfflinePairing:
         self.last_handled_ns = max(ns, self.last_handled_ns if self.last_handled_ns is not None
                                    else ns)
         emit(ns, setpoint)
+
+
+#: fraction of the hinge swing limit from which the hinge counts as at its limit (the
+#: stiffening hinge spring keeps the angle just below the limit itself)
+HINGE_AT_LIMIT = 0.98
+#: N, a wheel load at or below this is an unloaded wheel (the model clamps it at 0)
+UNLOADED_WHEEL = 1.0
+
+
+def plant_conditions(state, hinge_limit: float) -> dict[str, str]:
+    """The plant's numerical conditions in ``state`` (a ``crane_sim.plant.CraneState``):
+    {name: description} for each that holds; empty when all is well."""
+    found = {}
+    if not getattr(state, "integrator_ok", True):
+        found["integrator"] = "integrator failed: state held at the last good value"
+    hinge = np.abs(np.asarray(getattr(state, "hinge_angle", np.zeros(2)), float).ravel())
+    at_limit = [name for name, a in zip(("front", "rear"), hinge) if a >= HINGE_AT_LIMIT * hinge_limit]
+    if at_limit:
+        found["hinge"] = (f"{' and '.join(at_limit)} hinge at its swing limit "
+                          f"({math.degrees(hinge.max()):.3f} of {math.degrees(hinge_limit):.3f} deg)")
+    loads = np.asarray(getattr(state, "wheel_loads", np.zeros((8, 2))), float).reshape(-1, 2)
+    unloaded = [f"{i + 1}{'LR'[j]}" for i, j in zip(*np.nonzero(loads <= UNLOADED_WHEEL))]
+    if unloaded:
+        found["wheel"] = f"wheel(s) unloaded (load 0): {', '.join(unloaded)}"
+    values = [getattr(state, name, 0.0) for name in ("chassis_roll", "arc_plate_roll", "retraction")]
+    if not (np.all(np.isfinite(values)) and np.all(np.isfinite(getattr(state, "q", 0.0)))):
+        found["finite"] = "non-finite state"
+    return found
+
+
+class PlantConditionMonitor:
+    """Edge detector of :func:`plant_conditions`: the text of a plant status to publish when a
+    condition starts or ends (None when nothing changed)."""
+
+    def __init__(self, hinge_limit: float):
+        self.hinge_limit = float(hinge_limit)
+        self.active: dict[str, str] = {}
+        self.reports = 0
+
+    def update(self, state) -> str | None:
+        now = plant_conditions(state, self.hinge_limit)
+        started = [text for name, text in now.items() if name not in self.active]
+        ended = [name for name in self.active if name not in now]
+        self.active = now
+        if not started and not ended:
+            return None
+        self.reports += 1
+        parts = started + [f"{name} condition ended" for name in ended]
+        return "; ".join(parts)

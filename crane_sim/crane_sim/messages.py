@@ -75,9 +75,17 @@ def crane_state(stamp: Stamp, state) -> dict:
         "retraction": float(state.retraction),
         "q": _array(state.q), "qdot": _array(state.qdot),
         "wheel_load": _array(wheel_load),
-        "hinge_swing_angle": float(getattr(state, "hinge_swing_angle", 0.0)),
+        "hinge_swing_angle": _hinge_swing(state),
         "integrator_ok": bool(getattr(state, "integrator_ok", True)),
     }
+
+
+def _hinge_swing(state) -> float:
+    """rad, the larger swing of the two spherical hinges (the plant gives both, front and rear)."""
+    value = getattr(state, "hinge_swing_angle", None)
+    if value is None:
+        value = np.max(np.abs(np.asarray(getattr(state, "hinge_angle", 0.0), float)), initial=0.0)
+    return float(value)
 
 
 def track_profile(stamp: Stamp, track, spacing: float = 0.5) -> dict:
