@@ -72,6 +72,8 @@ class PlantNode(Node):
         self.plant = CranePlant(self.scenario)
         from crane_sim.faults import SensorFaultInjector
         self.faults = SensorFaultInjector(self.scenario.faults, self.scenario.ts)
+        from crane_sim.faults import PlantConditionMonitor
+        self.monitor = PlantConditionMonitor(self.scenario.vehicle.dynamics.hinge_swing_limit)
         self.awaited = None       # lockstep: sample whose setpoint to wait for (None: hold)
         self.last_awaited = None
         duration = self.get_parameter("duration").value
@@ -104,7 +106,7 @@ class PlantNode(Node):
 
     def publish_sample(self, sensors, state) -> m.Stamp:
         stamp = m.Stamp.from_seconds(self.plant.time)
-        items = runner.plant_messages(stamp, sensors, state, self.faults)
+        items = runner.plant_messages(stamp, sensors, state, self.faults, self.monitor)
         self.publish(items)
         self.awaited = runner.awaited_sample(items, self.last_awaited)
         self.last_awaited = self.awaited or self.last_awaited

@@ -24,24 +24,47 @@ from crane_sim.bag import BagWriter, remove_bag, serialize
 Message = tuple[tp.TopicSpec, dict]
 
 
-def plant_messages(stamp: m.Stamp, sensors, state, faults=None) -> list[Message]:
+def plant_messages(stamp: m.Stamp, sensors, state, faults=None, monitor=None) -> list[Message]:
     """Messages of one plant sample, in publication order (clock first).
 
     ``faults``: a :class:`crane_sim.faults.SensorFaultInjector` (the scenario's ``faults:``);
     it changes only the sensor messages (dropped, delayed, values faulted), never the state.
+    ``monitor``: a :class:`crane_sim.faults.PlantConditionMonitor`; when an integrator failure,
+    the hinge at its limit or an unloaded wheel starts or ends, a /crane/plant_status says so.
     """
     if not faults:
-        return [(tp.CLOCK, m.clock(stamp)),
-                (tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
-                (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors)),
-                (tp.STATE, m.crane_state(stamp, state))]
-    readings = faults.readings(stamp.nanoseconds, sensors)
-    return [(tp.CLOCK, m.clock(stamp)),
-            *[(tp.INCLINOMETER, m.inclinometer(m.Stamp(r.stamp_ns), r))
-              for r in readings["inclinometer"]],
-            *[(tp.LINKAGE_ANGLE, m.linkage_angle(m.Stamp(r.stamp_ns), r))
-              for r in readings["linkage"]],
-            (tp.STATE, m.crane_state(stamp, state))]
+        items = [(tp.CLOCK, m.clock(stamp)),
+                 (tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
+                 (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors)),
+                 (tp.STATE, m.crane_state(stamp, state))]
+    else:
+        readings = faults.readings(stamp.nanoseconds, sensors)
+        items = [(tp.CLOCK, m.clock(stamp)),
+                 *[(tp.INCLINOMETER, m.inclinometer(m.Stamp(r.stamp_ns), r))
+                   for r in readings["inclinometer"]],
+                 *[(tp.LINKAGE_ANGLE, m.linkage_angle(m.Stamp(r.stamp_ns), r))
+                   for r in readings["linkage"]],
+                 (tp.STATE, m.crane_state(stamp, state))]
+    report = monitor.update(state) if monitor is not None else None
+    if report is not None:
+        items.append((tp.PLANT_STATUS, condition_status(stamp, state, report, monitor)))
+    return items
+
+
+def condition_status(stamp: m.Stamp, state, detail: str, monitor) -> dict:
+    """A /crane/plant_status reporting the plant's numerical conditions (FAULT while the
+    integrator has failed)."""
+    from types import SimpleNamespace
+
+    mode = "FAULT" if "integrator" in monitor.active else "ACTIVE"
+    setpoint = SimpleNamespace(mode=mode, predicted_roll=0.0, predicted_linkage_angle=0.0,
+                               gamma=float(state.chassis_relative_roll),
+                               retraction=float(state.retraction),
+                               retraction_rate=float(getattr(state, "retraction_rate", 0.0)),
+                               clipped=False, detail=detail)
+    counters = SimpleNamespace(samples_received=0, missed_samples=0, invalid_samples=0,
+                               stale_samples=0, clipped_count=0, fallback_count=monitor.reports)
+    return m.leveling_status(stamp, setpoint, counters, "plant")
 
 
 SENSOR_CHANNELS = {tp.INCLINOMETER.name: "inclinometer", tp.LINKAGE_ANGLE.name: "linkage"}
@@ -124,11 +147,13 @@ def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law:
     The bag is removed again if the run fails, so no half-written output is left.
     """
     from crane_leveling.law import make_law
-    from crane_sim.faults import OfflinePairing, SensorFaultInjector, SensorReading
+    from crane_sim.faults import (OfflinePairing, PlantConditionMonitor, SensorFaultInjector,
+                                  SensorReading)
     from crane_sim.plant import CranePlant
 
     plant = CranePlant(scenario)
     injector = SensorFaultInjector(getattr(scenario, "faults", ()), scenario.ts)
+    monitor = PlantConditionMonitor(scenario.vehicle.dynamics.hinge_swing_limit)
     params = leveling_params(scenario, leveling, law)
     controller = make_law(params)
     pairing = OfflinePairing(controller)   # the controller node's pairing, without DDS
@@ -155,7 +180,7 @@ def run_offline(scenario, out: str | Path, *, leveling: bool | None = None, law:
             answers[sample_ns] = setpoint
 
         while True:
-            items = plant_messages(stamp, sensors, state, injector)
+            items = plant_messages(stamp, sensors, state, injector, monitor)
             write(items, at=stamp)
             samples += 1
             if progress is not None:
