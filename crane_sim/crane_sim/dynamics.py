@@ -71,10 +71,14 @@ def quintic_hermite(y0, v0, a0, y1, v1, a1, span: float) -> np.ndarray:
     y0, v0, a0, y1, v1, a1 = (np.asarray(v, float) for v in (y0, v0, a0, y1, v1, a1))
     T = span
     dy = y1 - y0
-    c3 = (20 * dy - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3)
-    c4 = (-30 * dy + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4)
-    c5 = (12 * dy - 6 * (v1 + v0) * T + (a1 - a0) * T ** 2) / (2 * T ** 5)
-    return np.stack([y0, v0, 0.5 * a0, c3, c4, c5], axis=1)
+    out = np.empty((dy.shape[0], 6))
+    out[:, 0] = y0
+    out[:, 1] = v0
+    out[:, 2] = 0.5 * a0
+    out[:, 3] = (20 * dy - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3)
+    out[:, 4] = (-30 * dy + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4)
+    out[:, 5] = (12 * dy - 6 * (v1 + v0) * T + (a1 - a0) * T ** 2) / (2 * T ** 5)
+    return out
 
 
 @dataclass(frozen=True)
@@ -362,6 +366,8 @@ class _CFunction:
         self._in = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
         self._sparsity_out = [function.sparsity_out(i) for i in range(function.n_out())]
         self._out = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        self._out_shapes = [(sp.size2(), sp.size1()) if sp.is_dense() else None
+                            for sp in self._sparsity_out]
         self._arg = (ctypes.c_void_p * max(1, function.sz_arg()))(
             *[a.ctypes.data for a in self._in])
         self._res = (ctypes.c_void_p * max(1, function.sz_res()))(
@@ -376,13 +382,8 @@ class _CFunction:
             buf[:] = value.reshape(-1) if cols == 1 else value.reshape(rows, cols).ravel("F")
         if self._fn(self._arg, self._res, *self._work, 0):
             raise RuntimeError("compiled function failed")
-        outs = []
-        for sp, nz in zip(self._sparsity_out, self._out):
-            if sp.is_dense():
-                outs.append(nz.reshape(sp.size2(), sp.size1()).T.copy())
-            else:
-                outs.append(ca.DM(sp, nz).full())
-        return outs
+        return [nz.reshape(shape).T.copy() if shape is not None else ca.DM(sp, nz).full()
+                for sp, shape, nz in zip(self._sparsity_out, self._out_shapes, self._out)]
 
 
 def _compiled(functions: list[ca.Function], extra_c: str = ""):

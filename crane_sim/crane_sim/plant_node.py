@@ -86,7 +86,7 @@ class PlantNode(Node):
                                   tp.PLANT_STATUS)}
         self.setpoints: deque = deque(maxlen=100)
         self.create_subscription(message_class(tp.CYLINDER_SETPOINT.msgtype),
-                                 tp.CYLINDER_SETPOINT.name, lambda msg: self.setpoints.append(msg),
+                                 tp.CYLINDER_SETPOINT.name, self._on_setpoint,
                                  qos_for(tp.CYLINDER_SETPOINT))
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
@@ -97,6 +97,21 @@ class PlantNode(Node):
         self.locked_by_plant = False
         self.last_target = None  # SimpleNamespace(retraction, locked) or None: hold
         self.tick_lags: list[float] = []  # realtime: s each period started after its due time
+        # sensor-to-setpoint latency: steady wall time (s) sample k went out / its setpoint came in
+        self.published_at: dict[int, float] = {}
+        self.setpoint_arrivals: dict[int, float] = {}
+        self.loop_wall: tuple[float, float] | None = None  # steady wall s of the loop start, end
+        self.loop_simulated = 0.0  # s simulated by the loop
+
+    def _on_setpoint(self, msg) -> None:
+        self.setpoints.append(msg)
+        ns = msg.sample_stamp.sec * 1_000_000_000 + msg.sample_stamp.nanosec
+        self.setpoint_arrivals.setdefault(ns, time.monotonic())
+
+    def latencies(self) -> list[float]:
+        """s, sensor publication to setpoint receipt, per sample that got a setpoint."""
+        return sorted(self.setpoint_arrivals[ns] - t for ns, t in self.published_at.items()
+                      if ns in self.setpoint_arrivals)
 
     # -- publishing -------------------------------------------------------------------
     def publish(self, items) -> None:
@@ -108,6 +123,7 @@ class PlantNode(Node):
         stamp = m.Stamp.from_seconds(self.plant.time)
         items = runner.plant_messages(stamp, sensors, state, self.faults, self.monitor)
         self.publish(items)
+        self.published_at.setdefault(stamp.nanoseconds, time.monotonic())
         self.awaited = runner.awaited_sample(items, self.last_awaited)
         self.last_awaited = self.awaited or self.last_awaited
         return stamp
@@ -153,10 +169,13 @@ class PlantNode(Node):
         self.publish([(tp.TRACK, m.track_profile(m.Stamp.from_seconds(0.0), self.scenario.track))])
         self.wait_for_graph()
         self.get_logger().info(f"plant: {self.mode} run of {self.scenario.source} started")
+        start_time, start_wall = self.plant.time, time.monotonic()
         if self.mode == "lockstep":
             self.run_lockstep()
         else:
             self.run_realtime()
+        self.loop_wall = (start_wall, time.monotonic())
+        self.loop_simulated = self.plant.time - start_time
         self.get_logger().info(f"plant: finished at t = {self.plant.time:.3f} s")
 
     def _take_setpoint(self, stamp: m.Stamp):
@@ -237,6 +256,15 @@ class PlantNode(Node):
                 next_tick = time.monotonic() + self.ts
 
 
+def _percentiles_ms(name: str, values: list[float]) -> str:
+    """``name_p50_ms=.. name_p99_ms=.. name_max_ms=..`` of sorted values in s."""
+    if not values:
+        return f"{name}_p50_ms=nan {name}_p99_ms=nan {name}_max_ms=nan"
+    p99 = values[min(len(values) - 1, int(0.99 * len(values)))]
+    return (f"{name}_p50_ms={1e3 * values[len(values) // 2]:.3f} {name}_p99_ms={1e3 * p99:.3f} "
+            f"{name}_max_ms={1e3 * values[-1]:.3f}")
+
+
 def main(args=None) -> int:
     rclpy.init(args=args)
     node = None
@@ -258,12 +286,17 @@ def main(args=None) -> int:
         code = 3
     finally:
         if node is not None:
+            latency = _percentiles_ms("latency", node.latencies())
             if node.tick_lags:
-                lags = sorted(node.tick_lags)
-                p99 = lags[min(len(lags) - 1, int(0.99 * len(lags)))]
-                print(f"plant: realtime periods={len(lags)} lag_p50_ms={1e3 * lags[len(lags) // 2]:.3f} "
-                      f"lag_p99_ms={1e3 * p99:.3f} lag_max_ms={1e3 * lags[-1]:.3f} "
-                      f"missed={node.missed_total} late={node.late_total}", file=sys.stderr, flush=True)
+                print(f"plant: realtime periods={len(node.tick_lags)} "
+                      f"{_percentiles_ms('lag', sorted(node.tick_lags))} "
+                      f"missed={node.missed_total} late={node.late_total} {latency}",
+                      file=sys.stderr, flush=True)
+            if node.loop_wall is not None:
+                wall = node.loop_wall[1] - node.loop_wall[0]
+                print(f"plant: loop mode={node.mode} simulated_s={node.loop_simulated:.3f} "
+                      f"wall_s={wall:.3f} rtf={node.loop_simulated / max(wall, 1e-9):.2f} "
+                      f"{latency}", file=sys.stderr, flush=True)
             counts = ", ".join(f"{k}={v}" for k, v in sorted(node.published.items()))
             print(f"plant: published {counts}", file=sys.stderr, flush=True)
             node.destroy_node()
