@@ -13,4 +13,5 @@ COMMANDS: tuple[str, ...] = (
     "check-controller",
     "bag",
     "calibrate",
+    "sweep",
 )
