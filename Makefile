@@ -17,13 +17,14 @@ endif
 ENV := set +u; source ./env.sh; set -u;
 PYTEST_ARGS ?=
 
-.PHONY: help setup build test demo bench clean constraints
+.PHONY: help setup build test demo bench soak clean constraints
 
 help:
 	@echo "make demo   - set up, run the paper scenario (leveling off and on), write bags and the report"
 	@echo "make test   - set up, run the whole test suite"
 	@echo "make setup  - .venv with ROS 2 Kilted wheels and pinned Python deps, colcon build"
 	@echo "make bench  - performance benchmarks (bench.json)"
+	@echo "make soak   - 30 simulated minutes offline and lockstep, memory must stay flat"
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV_FLAGS) $(VENV)
@@ -53,6 +54,11 @@ demo: setup
 
 bench: setup
 	@$(ENV) python -m crane_sim.bench
+
+# 30 simulated minutes offline and through the lockstep graph; RSS growth must stay < 5 %.
+soak: setup
+	@$(ENV) python -m crane_sim.soak --minutes 30 --mode offline
+	@$(ENV) python -m crane_sim.soak --minutes 30 --mode lockstep
 
 constraints: | $(STAMP)
 	@$(VENV)/bin/python tools/freeze_constraints.py > constraints.txt

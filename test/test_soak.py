@@ -35,3 +35,8 @@ def test_one_minute_offline_soak_memory_flat(tmp_path, capsys):
     status = [m for _, m in read_messages(bag, ["/crane/leveling_status"])["/crane/leveling_status"]]
     assert len(status) == 60 * 25 + 1
     assert status[-1].header.stamp.sec == 60
+    # It measured the real workload: no integrator failure, the chassis leveled throughout.
+    states = [m for _, m in read_messages(bag, ["/crane/state"])["/crane/state"]]
+    assert all(m.integrator_ok for m in states)
+    assert max(abs(m.chassis_roll) for m in states) < 0.0175  # rad, 1 deg
+
