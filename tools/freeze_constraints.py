@@ -1,5 +1,15 @@
-"""Print the pip-installed distributions of the venv as a constraints file."""
+"""Print the pip-installed distributions of the venv as a constraints file.
+
+Run on Python >= 3.11. The ``python_version < "3.11"`` pins of the current constraints.txt
+(older releases for Python 3.10) are kept, and their packages get the matching ">= 3.11" marker.
+"""
 import importlib.metadata as md
+from pathlib import Path
+
+OLD = '; python_version < "3.11"'
+current = Path(__file__).resolve().parents[1] / "constraints.txt"
+py310 = [l for l in current.read_text().splitlines() if l.endswith(OLD)] if current.exists() else []
+py310_names = {l.split("==")[0] for l in py310}
 
 pins = {}
 for dist in md.distributions():
@@ -8,6 +18,10 @@ for dist in md.distributions():
     name = dist.metadata["Name"].lower().replace("_", "-")
     if name not in ("pip", "setuptools", "wheel"):
         pins[name] = dist.version
-print("# Every Python package of the workspace, pinned. Regenerate with `make constraints`.")
+print('# Every Python package of the workspace, pinned (Python 3.11-3.13; the python_version < "3.11"')
+print("# lines are the newest releases that still support 3.10). Regenerate with `make constraints`.")
 for name in sorted(pins):
-    print(f"{name}=={pins[name]}")
+    marker = '; python_version >= "3.11"' if name in py310_names else ""
+    print(f"{name}=={pins[name]}{marker}")
+for line in py310:
+    print(line)
