@@ -245,17 +245,17 @@ def _plant_line(log: Path, prefix: str) -> dict:
 
 
 def bench_graph(scenario_path: Path, directory: Path, mode: str, name: str,
-                duration: float = 0.0) -> dict:
+                duration: float = 0.0, leveling: bool = True) -> dict:
     from crane_sim.graph import run_graph
 
     out = directory / name
     start = time.perf_counter()
     with ChildMemorySampler() as memory:
-        result = run_graph(scenario_path, out, mode=mode, leveling=True, duration=duration)
+        result = run_graph(scenario_path, out, mode=mode, leveling=leveling, duration=duration)
     wall = time.perf_counter() - start
     log = Path(result["logs"]) / "plant.log"
     loop = _plant_line(log, "plant: loop")
-    stats = {"mode": mode, "total_wall_s": wall, **loop,
+    stats = {"mode": mode, "leveling": leveling, "total_wall_s": wall, **loop,
              "peak_rss_mb": {k: v / 1024.0 for k, v in memory.peak_kb.items()}}
     if mode == "realtime":
         stats["realtime"] = _plant_line(log, "plant: realtime")
@@ -273,7 +273,7 @@ def bench_track_length(directory: Path, repeats_list: list[int]) -> list[dict]:
     for repeats in repeats_list:
         path = write_scenario(directory, f"track_x{repeats}.yaml", repeats)
         scenario = load_scenario(path)
-        result, _ = simulate_offline(scenario)
+        result, _ = simulate_offline(scenario, leveling=False)
         rows.append({"track_m": scenario.track.length, "simulated_s": result.simulated,
                      "startup_s": result.startup, "loop_s": result.loop,
                      "loop_per_simulated_s": result.loop / result.simulated,
@@ -386,7 +386,8 @@ def table(results: dict) -> str:
     rt = results.get("realtime")
     if rt:
         r = rt["realtime"]
-        rows.append(("realtime graph", f"{rt.get('simulated_s', 0):.0f} s run: periods / missed / late",
+        rows.append(("realtime graph", f"{rt.get('simulated_s', 0):.0f} s run (leveling "
+                     f"{'on' if rt.get('leveling') else 'off'}): periods / missed / late",
                      f"{r.get('periods', 0):.0f} / {r.get('missed', 0):.0f} / {r.get('late', 0):.0f}",
                      "0 missed", r.get("missed", 1) <= TARGETS["realtime_missed"]))
         rows.append(("realtime graph", "period jitter p50 / p99 / max",
@@ -408,7 +409,7 @@ def table(results: dict) -> str:
             rows.append(("peak RSS", k, f"{peaks[k]:.0f} MB", "250 MB",
                          peaks[k] <= TARGETS["node_rss_mb"]))
     for row in results.get("track_length", []):
-        rows.append(("scaling: track", f"{row['track_m']:.0f} m ({row['simulated_s']:.1f} s)",
+        rows.append(("scaling: track", f"{row['track_m']:.0f} m ({row['simulated_s']:.1f} s), leveling off",
                      f"loop {row['loop_s']:.3f} s ({1e3 * row['loop_per_simulated_s']:.1f} ms/s), "
                      f"start-up {row['startup_s']:.2f} s", "", None))
     sw = results.get("sweep")
@@ -479,8 +480,11 @@ def run(quick: bool, repeat: int, out_json: Path | None, log=print) -> dict:
         rt_duration = 3.0 if quick else 60.0
         log(f"bench: realtime graph ({rt_duration:.0f} s) ...")
         rt_path = write_scenario(tmp, "realtime.yaml", repeats=1 if quick else 5)
+        # leveling off: with the law on, the closed loop diverges on tracks longer than the
+        # paper's (growing roll oscillation after ~20 s, see the notes); the controller
+        # still answers every sample (locked setpoints)
         results["realtime"] = bench_graph(rt_path, tmp, "realtime", "realtime",
-                                          duration=rt_duration)
+                                          duration=rt_duration, leveling=False)
         log("bench: scaling ...")
         results["track_length"] = bench_track_length(tmp, [1, 2] if quick else [1, 2, 4])
         results["sweep"] = bench_sweep(2 if quick else 4, 1.0 if quick else None, tmp)

@@ -88,7 +88,7 @@ class PlantNode(Node):
         self.create_subscription(message_class(tp.CYLINDER_SETPOINT.msgtype),
                                  tp.CYLINDER_SETPOINT.name, self._on_setpoint,
                                  qos_for(tp.CYLINDER_SETPOINT))
-        self.executor_ = SingleThreadedExecutor()
+        self.executor_ = _make_executor()
         self.executor_.add_node(self)
         self.published = {name: 0 for name in self.pubs}
         self.missed_in_row = 0
@@ -254,6 +254,16 @@ class PlantNode(Node):
             next_tick += self.ts
             if next_tick < time.monotonic() - self.ts:  # far behind (debugger, overload): re-anchor
                 next_tick = time.monotonic() + self.ts
+
+
+def _make_executor():
+    """rclpy's C++ EventsExecutor where available: about half the per-period round trip of
+    the SingleThreadedExecutor in lockstep (no wait set rebuilt in Python on every spin)."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:   # rclpy before Jazzy
+        return SingleThreadedExecutor()
+    return EventsExecutor()
 
 
 def _percentiles_ms(name: str, values: list[float]) -> str:
