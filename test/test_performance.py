@@ -12,7 +12,7 @@ from scenario_util import PAPER, short_scenario
 
 
 def test_compiled_period_equals_python_loop():
-    from crane_sim.dynamics import motion_channels, quintic_hermite
+    from crane_sim.dynamics import motion_channels
     from crane_sim.plant import CranePlant
     from crane_sim.scenario import load_scenario
 
@@ -25,16 +25,16 @@ def test_compiled_period_equals_python_loop():
     x0 = np.concatenate([plant.q, plant.qdot])
     p0, v0, a0 = motion_channels(plant.trajectory.at(plant.time))
     p1, v1, a1 = motion_channels(plant.trajectory.at(plant.time + plant.ts))
-    coeffs = quintic_hermite(p0, v0, a0, p1, v1, a1, plant.ts)
+    ends = (p0, v0, a0, p1, v1, a1)
     for rtol, atol, first in ((1e-3, 1e-4, plant._step_size), (1e-8, 1e-9, None)):
-        args = (x0, coeffs, plant.retraction, 0.03, plant.dynamics.p, plant.ts, rtol, atol,
+        args = (x0, ends, plant.retraction, 0.03, plant.dynamics.p, plant.ts, rtol, atol,
                 plant.ts, first)
         c, py = integrator(*args), integrator(*args, force_python=True)
         assert (c.accepted, c.rejected, c.rhs_evaluations) == (py.accepted, py.rejected,
                                                                py.rhs_evaluations)
         assert c.rhs_evaluations == 1 + 6 * (c.accepted + c.rejected)   # first same as last
         assert c.step_size == pytest.approx(py.step_size, rel=1e-12)
-        np.testing.assert_allclose(c.x, py.x, rtol=1e-12, atol=1e-15)
+        np.testing.assert_array_equal(c.x, py.x)   # same arithmetic, Hermite in C included
     assert c.accepted > 1
 
 

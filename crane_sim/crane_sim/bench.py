@@ -281,6 +281,30 @@ def bench_track_length(directory: Path, repeats_list: list[int]) -> list[dict]:
     return rows
 
 
+def _cpu_loop(_=None) -> float:
+    start = time.perf_counter()
+    total = 0
+    for i in range(3_000_000):
+        total += i * i
+    return time.perf_counter() - start
+
+
+def machine_parallel_speedup(cores: int) -> float:
+    """Throughput of ``cores`` processes running a pure CPU loop at once over one process
+    alone: what the machine offers right now (other load, shared cores) - the ceiling of
+    the sweep's speed-up."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods()
+                                      else None)
+    alone = min(_cpu_loop() for _ in range(2))
+    with ctx.Pool(cores) as pool:
+        start = time.perf_counter()
+        pool.map(_cpu_loop, range(cores), chunksize=1)
+        together = time.perf_counter() - start
+    return cores * alone / together
+
+
 def bench_sweep(n: int, duration: float | None, directory: Path) -> dict:
     from crane_sim.commands.sweep import default_variants, run_sweep
 
@@ -288,9 +312,11 @@ def bench_sweep(n: int, duration: float | None, directory: Path) -> dict:
         write_scenario(directory, "sweep.yaml", duration=duration)
     variants = default_variants(n)
     cores = os.cpu_count() or 1
+    machine = machine_parallel_speedup(cores)
     one = run_sweep(path, variants, 1)
     many = run_sweep(path, variants, cores)
-    return {"scenarios": n, "cores": cores, "one_worker_s": one.wall,
+    return {"scenarios": n, "cores": cores, "machine_parallel_speedup": machine,
+            "one_worker_s": one.wall,
             "all_cores_s": many.wall, "speedup": one.wall / many.wall,
             "efficiency": one.wall / many.wall / cores,
             "one_worker": one.to_dict(), "all_cores": many.to_dict()}
@@ -418,6 +444,9 @@ def table(results: dict) -> str:
                      f"{sw['one_worker_s']:.2f} / {sw['all_cores_s']:.2f} s, speed-up "
                      f"{sw['speedup']:.2f}x (efficiency {100 * sw['efficiency']:.0f} %)",
                      "linear", None))
+        rows.append(("scaling: sweep", f"machine now: {sw['cores']} CPU loops at once vs 1",
+                     f"{sw['machine_parallel_speedup']:.2f}x (the ceiling of the sweep)", "",
+                     None))
     widths = [max(len(str(r[i])) for r in rows + [("section", "metric", "value", "target", "met")])
               for i in range(4)]
     header = ("section", "metric", "value", "target", "met")

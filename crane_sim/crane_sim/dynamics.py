@@ -282,12 +282,12 @@ class PeriodIntegrator:
             self._period_c = handle.crane_dopri_period
             self._period_c.restype = ctypes.c_int
             self._period_c.argtypes = [ctypes.c_void_p] * 7
-            self._buffers = dict(x0=np.zeros(2 * N_Q), coeffs=np.zeros((6, N_CHANNELS)),
+            self._buffers = dict(x0=np.zeros(2 * N_Q), ends=np.zeros((6, N_CHANNELS)),
                                  settings=np.zeros(6), p=np.zeros(model.N_P),
                                  x_out=np.zeros(2 * N_Q), step_size=np.zeros(1),
                                  counts=np.zeros(3, np.int64))
             b = self._buffers
-            self._pointers = [b[k].ctypes.data for k in ("x0", "coeffs", "settings", "p",
+            self._pointers = [b[k].ctypes.data for k in ("x0", "ends", "settings", "p",
                                                          "x_out", "step_size", "counts")]
 
     @property
@@ -295,15 +295,17 @@ class PeriodIntegrator:
         """True when the period loop runs in compiled C."""
         return self._period_c is not None
 
-    def __call__(self, x0, coeffs, d0: float, d_rate: float, p, ts: float, rtol: float,
+    def __call__(self, x0, ends, d0: float, d_rate: float, p, ts: float, rtol: float,
                  atol: float, max_step: float, step_size: float | None,
                  force_python: bool = False) -> PeriodResult:
-        """Integrate x0 over (0, ts) s; ``coeffs`` (40, 6) quintic wheelset channels in
-        period time, d = d0 + d_rate tau (m, m/s), ``p`` the parameter vector."""
+        """Integrate x0 over (0, ts) s. ``ends`` = (p0, v0, a0, p1, v1, a1): the 40 wheelset
+        channels (``motion_channels``) and their rates at the period start and end, joined
+        by quintic Hermite polynomials (``quintic_hermite``); d = d0 + d_rate tau (m, m/s);
+        ``p`` the parameter vector."""
         if self._period_c is not None and not force_python:
             b = self._buffers
             b["x0"][:] = x0
-            b["coeffs"][:] = np.asarray(coeffs).T   # CasADi matrices are column-major
+            b["ends"][:] = ends
             b["settings"][:] = (d0, d_rate, ts, rtol, atol, max_step)
             b["p"][:] = p
             b["step_size"][0] = step_size or 0.0
@@ -311,6 +313,7 @@ class PeriodIntegrator:
             accepted, rejected, nfev = (int(v) for v in b["counts"])
             return PeriodResult(b["x_out"].copy() if status == 0 else None,
                                 float(b["step_size"][0]), accepted, rejected, nfev)
+        coeffs = quintic_hermite(*ends, ts)
         return self._python_period(x0, coeffs, d0, d_rate, p, ts, rtol, atol, max_step,
                                    step_size or 0.0)
 
@@ -493,16 +496,21 @@ _PERIOD_DRIVER_C = r"""
 #include <stdlib.h>
 #include <string.h>
 #define CRANE_NX 14
+#define CRANE_NCH 40
 #define CRANE_MAX_STEPS 100000
 
-/* settings: d0 (m), d_rate (m/s), ts (s), rtol, atol, max_step (s).
+/* ends: (6, 40) row-major: value, rate, acceleration of the 40 wheelset channels at the
+   period start, then the same at its end; the quintic Hermite coefficients are computed
+   here exactly as crane_sim.dynamics.quintic_hermite does.
+   settings: d0 (m), d_rate (m/s), ts (s), rtol, atol, max_step (s).
    step_size: in: first step (0: ts/4), out: proposal for the next period.
    counts: out: accepted steps, rejected steps, rhs evaluations. Returns 0 on success. */
-CASADI_SYMBOL_EXPORT int crane_dopri_period(const casadi_real* x0, const casadi_real* coeffs,
+CASADI_SYMBOL_EXPORT int crane_dopri_period(const casadi_real* x0, const casadi_real* ends,
     const casadi_real* settings, const casadi_real* p, casadi_real* x_out,
     casadi_real* step_size, long long* counts) {
   const casadi_real d0 = settings[0], d_rate = settings[1], ts = settings[2];
   const casadi_real rtol = settings[3], atol = settings[4], max_step = settings[5];
+  casadi_real coeffs[6 * CRANE_NCH];   /* (40, 6) column-major, as CasADi wants it */
   casadi_real x[CRANE_NX], k[CRANE_NX], x_new[CRANE_NX], err[CRANE_NX], k_new[CRANE_NX];
   casadi_real tau = 0.0, h, norm, factor, sum, scale, e, ax, an;
   casadi_int sz_arg, sz_res, sz_iw, sz_w, a2, r2, iw2, w2, it, i;
@@ -520,6 +528,20 @@ CASADI_SYMBOL_EXPORT int crane_dopri_period(const casadi_real* x0, const casadi_
   w = (casadi_real*) malloc((sz_w + 1) * sizeof(casadi_real));
   counts[0] = counts[1] = counts[2] = 0;
   if (!arg || !res || !iw || !w) goto done;
+  for (i = 0; i < CRANE_NCH; ++i) {
+    const casadi_real y0 = ends[i], v0 = ends[CRANE_NCH + i], a0 = ends[2 * CRANE_NCH + i];
+    const casadi_real y1 = ends[3 * CRANE_NCH + i], v1 = ends[4 * CRANE_NCH + i];
+    const casadi_real a1 = ends[5 * CRANE_NCH + i], T = ts, dy = y1 - y0;
+    coeffs[i] = y0;
+    coeffs[CRANE_NCH + i] = v0;
+    coeffs[2 * CRANE_NCH + i] = 0.5 * a0;
+    coeffs[3 * CRANE_NCH + i] = (20 * dy - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * pow(T, 2))
+                                / (2 * pow(T, 3));
+    coeffs[4 * CRANE_NCH + i] = (-30 * dy + (14 * v1 + 16 * v0) * T
+                                 + (3 * a0 - 2 * a1) * pow(T, 2)) / (2 * pow(T, 4));
+    coeffs[5 * CRANE_NCH + i] = (12 * dy - 6 * (v1 + v0) * T + (a1 - a0) * pow(T, 2))
+                                / (2 * pow(T, 5));
+  }
   memcpy(x, x0, sizeof x);
   arg[0] = x; arg[1] = &tau; arg[2] = coeffs; arg[3] = &d0; arg[4] = &d_rate; arg[5] = p;
   res[0] = k;

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crane_sim.dynamics import N_Q, CraneDynamics, gamma_motion, motion_channels, quintic_hermite
+from crane_sim.dynamics import N_Q, CraneDynamics, gamma_motion, motion_channels
 from crane_sim.dynamics_params import LoadCase, SolverOptions
 from crane_sim.motion import WheelsetMotion
 
@@ -140,6 +140,7 @@ class CranePlant:
         self.rejected_steps = 0
         self._step_size = None
         self._motion = self.trajectory.at(0.0)
+        self._channels = motion_channels(self._motion)   # (pos, vel, acc) of _motion, kept
         u, _, _ = self.dynamics.inputs(self._motion)
         self.q = self.dynamics.static_equilibrium(u)
         self.qdot = np.zeros(N_Q)
@@ -181,11 +182,12 @@ class CranePlant:
         d_rate = (d1 - d0) / self.ts
         t0, t1 = self.time, self.time + self.ts
         motion0, motion1 = self._motion, self.trajectory.at(t1)
+        channels1 = motion_channels(motion1)
         x0 = np.concatenate([self.q, self.qdot])
         if self.integrator_ok:
             try:
                 if self.solver.method == "RK45":
-                    x1 = self._dopri_period(x0, motion0, motion1, d0, d_rate)
+                    x1 = self._dopri_period(x0, self._channels, channels1, d0, d_rate)
                 else:
                     x1 = self._scipy_period(x0, t0, d0, d_rate)
                 ok = x1 is not None and bool(np.all(np.isfinite(x1)))
@@ -196,23 +198,24 @@ class CranePlant:
             self.integrator_ok = ok
         self.time = t1
         self.retraction, self.retraction_rate = d1, d_rate
-        self._motion = motion1
+        self._motion, self._channels = motion1, channels1
         self.steps += 1
         self._update_outputs()
         return StepResult(self._sensors, self._state)
 
-    def _dopri_period(self, x0, motion0, motion1, d0, d_rate):
-        """Adaptive Dormand-Prince 5(4) over one period (one compiled call per period)."""
+    def _dopri_period(self, x0, channels0, channels1, d0, d_rate):
+        """Adaptive Dormand-Prince 5(4) over one period (one compiled call per period);
+        ``channels0/1``: ``motion_channels`` of the wheelset motion at the period ends."""
         ts, opts = self.ts, self.solver
-        p0, v0, a0 = motion_channels(motion0)
-        p1, v1, a1 = motion_channels(motion1)
+        p0, v0, a0 = channels0
+        p1, v1, a1 = channels1
         # keep yaw continuous across a +-pi wrap
         yaw = slice(3, None, 5)
+        p1 = p1.copy()
         p1[yaw] = p0[yaw] + (p1[yaw] - p0[yaw] + np.pi) % (2 * np.pi) - np.pi
-        coeffs = quintic_hermite(p0, v0, a0, p1, v1, a1, ts)
         max_step = min(ts, opts.max_step or ts)
-        result = self._integrator(x0, coeffs, d0, d_rate, self.dynamics.p, ts, opts.rtol,
-                                  opts.atol, max_step, self._step_size)
+        result = self._integrator(x0, (p0, v0, a0, p1, v1, a1), d0, d_rate, self.dynamics.p,
+                                  ts, opts.rtol, opts.atol, max_step, self._step_size)
         self.rhs_evaluations += result.rhs_evaluations
         self.integrator_steps += result.accepted
         self.rejected_steps += result.rejected
@@ -243,8 +246,8 @@ class CranePlant:
     def _update_outputs(self) -> None:
         dyn, motion = self.dynamics, self._motion
         gamma, gamma_rate, _ = gamma_motion(self.retraction, self.retraction_rate, dyn.h_g)
-        u, ud, _ = dyn.inputs(motion, gamma, gamma_rate)
-        out = dyn.outputs(self.q, self.qdot, u, ud)
+        pos, vel, _ = self._channels     # = dyn.inputs(motion, gamma, gamma_rate)
+        out = dyn.outputs(self.q, self.qdot, np.append(pos, gamma), np.append(vel, gamma_rate))
         primary = out.primary_force
         wheel_loads = primary + self.params.wheel_weight
         self._sensors = SensorSample(stamp=self.time, roll=out.chassis_roll,
