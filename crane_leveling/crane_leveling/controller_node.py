@@ -27,7 +27,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, qos_profile_sensor_data
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from builtin_interfaces.msg import Time as TimeMsg
@@ -289,8 +290,11 @@ class LevelingController(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                              history=HistoryPolicy.KEEP_LAST)
+        # Reliable and transient-local (last 100 kept): a recorder whose discovery of this
+        # publisher lags the plant's still receives the first setpoints (docs/interface.md).
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                              history=HistoryPolicy.KEEP_LAST,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._setpoint_pub = self.create_publisher(CylinderSetpoint, "/crane/cylinder_setpoint", reliable)
         self._status_pub = self.create_publisher(LevelingStatus, "/crane/leveling_status", reliable)
         self.create_subscription(Inclinometer, "/crane/inclinometer", self._on_inclinometer,

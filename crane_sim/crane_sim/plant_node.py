@@ -87,7 +87,7 @@ class PlantNode(Node):
         self.setpoints: deque = deque(maxlen=100)
         self.create_subscription(message_class(tp.CYLINDER_SETPOINT.msgtype),
                                  tp.CYLINDER_SETPOINT.name, self._on_setpoint,
-                                 qos_for(tp.CYLINDER_SETPOINT))
+                                 qos_for(tp.CYLINDER_SETPOINT, volatile=True))
         self.executor_ = _make_executor()
         self.executor_.add_node(self)
         self.published = {name: 0 for name in self.pubs}

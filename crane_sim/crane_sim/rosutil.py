@@ -14,16 +14,17 @@ def message_class(msgtype: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
-def qos_for(spec: TopicSpec, *, subscriber: bool = False) -> QoSProfile:
+def qos_for(spec: TopicSpec, *, subscriber: bool = False, volatile: bool = False) -> QoSProfile:
     """QoS of a topic of the contract. Subscribers (the recorder) keep a deeper queue so a
-    burst in lockstep mode is never dropped."""
+    burst in lockstep mode is never dropped; ``volatile`` asks for no history, which also
+    matches publishers that offer none (a hardware controller)."""
+    latched = spec.durability == "transient_local" and not volatile
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=max(spec.depth, 1000) if subscriber else spec.depth,
         reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
                      else ReliabilityPolicy.BEST_EFFORT),
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
-                    else DurabilityPolicy.VOLATILE))
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 def to_time_msg(seconds: float):

@@ -27,10 +27,10 @@ LINKAGE_ANGLE = TopicSpec(
     "/crane/linkage_angle", "crane_msgs/msg/LinkageAngle", "best_effort", "volatile", 5,
     "plant", "chassis roll relative to the front arc plate every ts (sensor-data QoS)")
 CYLINDER_SETPOINT = TopicSpec(
-    "/crane/cylinder_setpoint", "crane_msgs/msg/CylinderSetpoint", "reliable", "volatile", 10,
+    "/crane/cylinder_setpoint", "crane_msgs/msg/CylinderSetpoint", "reliable", "transient_local", 100,
     "controller", "one per sample: target retraction at sample stamp + ts")
 LEVELING_STATUS = TopicSpec(
-    "/crane/leveling_status", "crane_msgs/msg/LevelingStatus", "reliable", "volatile", 10,
+    "/crane/leveling_status", "crane_msgs/msg/LevelingStatus", "reliable", "transient_local", 100,
     "controller", "controller mode, predictions, counters; one per sample")
 PLANT_STATUS = TopicSpec(
     "/crane/plant_status", "crane_msgs/msg/LevelingStatus", "reliable", "volatile", 10,

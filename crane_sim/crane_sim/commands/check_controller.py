@@ -65,7 +65,7 @@ def run(args) -> int:
     node.create_subscription(message_class(tp.INCLINOMETER.msgtype), tp.INCLINOMETER.name,
                              on_sensor, qos_for(tp.INCLINOMETER, subscriber=True))
     node.create_subscription(message_class(tp.CYLINDER_SETPOINT.msgtype), tp.CYLINDER_SETPOINT.name,
-                             on_setpoint, qos_for(tp.CYLINDER_SETPOINT, subscriber=True))
+                             on_setpoint, qos_for(tp.CYLINDER_SETPOINT, subscriber=True, volatile=True))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     plant = subprocess.Popen(
