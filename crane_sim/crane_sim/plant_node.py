@@ -33,6 +33,11 @@ from crane_sim.config import ConfigError
 from crane_sim.rosutil import message_class, qos_for, to_rclpy
 
 MODES = ("lockstep", "realtime")
+TICK_POLL_S = 0.001
+"""s, realtime: poll instead of sleeping this long before each period's due time."""
+SETPOINT_POLL_S = 0.005
+"""s, realtime: poll (no sleep) this long after publishing a sample while its setpoint is
+due, so that the answer is taken without an idle CPU's wake-up delay."""
 
 
 class PlantNode(Node):
@@ -214,12 +219,19 @@ class PlantNode(Node):
         stamp = self.publish_sample(self.plant.sample(), self.plant.state)
         next_tick = time.monotonic() + self.ts
         while not self.finished:
-            # Receive until the period is over; the newest setpoint wins.
+            # Receive until the period is over; the newest setpoint wins. The last
+            # TICK_POLL_S before the tick only polls (no sleep), so that waking up from an
+            # idle CPU (a VM's halted vCPU: up to milliseconds) does not delay the tick.
             while True:
                 remaining = next_tick - time.monotonic()
                 if remaining <= 0:
                     break
-                self.executor_.spin_once(timeout_sec=min(remaining, 0.005))
+                wait = min(remaining - TICK_POLL_S, 0.005)
+                if (stamp.nanoseconds not in self.setpoint_arrivals
+                        and time.monotonic() - self.published_at.get(stamp.nanoseconds, 0.0)
+                        < SETPOINT_POLL_S):
+                    wait = 0.0   # the answer is due: poll, do not let the CPU go idle
+                self.executor_.spin_once(timeout_sec=wait if wait > 0 else 0.0)
             self.tick_lags.append(time.monotonic() - next_tick)
             fresh = None
             while self.setpoints:
