@@ -42,7 +42,16 @@ from pathlib import Path
 
 import yaml
 
-REPO = Path(__file__).resolve().parents[2]
+def _repository() -> Path:
+    """The repository root: the working directory when it is one (``make bench``), else
+    the one this (symlink-installed) module lives in."""
+    for candidate in (Path.cwd(), Path(__file__).resolve().parents[2]):
+        if (candidate / "config" / "scenarios" / "paper.yaml").is_file():
+            return candidate
+    return Path.cwd()
+
+
+REPO = _repository()
 PAPER = REPO / "config" / "scenarios" / "paper.yaml"
 
 TARGETS = {
