@@ -118,10 +118,13 @@ def soak_offline(scenario_path: Path, out: Path, every: float, report) -> Memory
 def _node_pids() -> dict[str, int]:
     """The graph's node processes among this process's children, by module."""
     pids = {}
-    try:
-        children = Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").read_text().split()
-    except OSError:
-        return pids
+    children = []
+    # Children are listed per thread, and run_graph starts the nodes from a worker thread.
+    for task in Path(f"/proc/{os.getpid()}/task").iterdir():
+        try:
+            children += (task / "children").read_text().split()
+        except OSError:
+            continue
     for pid in children:
         try:
             cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
@@ -135,10 +138,15 @@ def _node_pids() -> dict[str, int]:
     return pids
 
 
+def _bag_bytes(out: Path) -> int:
+    return sum(f.stat().st_size for f in out.glob("*.mcap")) if out.exists() else 0
+
+
 def soak_lockstep(scenario_path: Path, out: Path, every: float, report) -> Memory:
-    """Run the graph in a thread and sample the nodes' RSS every few wall seconds. The
-    lockstep pace is steady, so the sim time of a sample is taken as its share of the wall
-    time times the duration (the graph's sim clock is not visible from here without ROS)."""
+    """Run the graph in a thread and sample the nodes' RSS every few wall seconds. The sim
+    time of a sample is read off the bag: the recorder writes at a constant message rate, so
+    the .mcap size is proportional to the simulated time (the plant's start-up, before any
+    message, counts as t = 0)."""
     from crane_sim.graph import run_graph
     from crane_sim.scenario import load_scenario
 
@@ -153,21 +161,20 @@ def soak_lockstep(scenario_path: Path, out: Path, every: float, report) -> Memor
             result["error"] = exc
 
     thread = threading.Thread(target=target, daemon=True)
-    start = time.monotonic()
     thread.start()
-    raw: list[tuple[float, dict]] = []
+    raw: list[tuple[int, dict]] = []
     while thread.is_alive():
         thread.join(5.0)
         pids = _node_pids()
         if "plant" in pids:
-            raw.append((time.monotonic() - start, {n: rss_bytes(p) for n, p in pids.items()}))
+            raw.append((_bag_bytes(out), {n: rss_bytes(p) for n, p in pids.items()}))
     if "error" in result:
         raise result["error"]
-    wall = time.monotonic() - start
+    final = max(_bag_bytes(out), 1)
     memory = Memory()
     next_at = 0.0
-    for t_wall, values in raw:
-        sim_time = duration * t_wall / wall
+    for size, values in raw:
+        sim_time = duration * min(size / final, 1.0)
         for name, rss in values.items():
             memory.add(name, sim_time, rss)
         if sim_time >= next_at:
