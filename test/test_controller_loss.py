@@ -100,7 +100,10 @@ def test_plant_locks_on_controller_loss_and_resumes(tmp_path):
     assert locked, "the plant locked the cylinder"
     # Locked within the configured number of periods after the last setpoint.
     assert locked[0] - last_before <= (LOCK_AFTER + 1) * ts_ns
-    assert all(last_before < t <= first_after + ts_ns for t in locked)
+    # ... until the new controller's setpoints reach the plant (its publisher must first be
+    # discovered by the plant, which can lag the recorder by a few periods).
+    assert all(last_before < t <= first_after + 25 * ts_ns for t in locked), \
+        (last_before, first_after, locked[:3], locked[-3:])
     # Locked means the piston holds: the retraction stays constant while locked.
     d_locked = {round(m.retraction, 12) for m in states if locked[0] < ns(m.header.stamp) <= locked[-1]}
     assert len(d_locked) == 1

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -18,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 DOMAIN_RANGE = range(1, 101)
+#: the controller's topics the recorder must be matched to before the plant starts
+CONTROLLER_TOPICS = ("/crane/cylinder_setpoint", "/crane/leveling_status")
 
 
 class GraphError(RuntimeError):
@@ -30,7 +33,9 @@ class DomainLease:
     def __init__(self):
         lock_dir = Path(tempfile.gettempdir()) / "crane_sim_domains"
         lock_dir.mkdir(exist_ok=True)
-        start = os.getpid() % len(DOMAIN_RANGE)
+        # A random start, so that consecutive runs rarely reuse the domain a just-killed
+        # participant (stale discovery/shared-memory state) was in.
+        start = random.randrange(len(DOMAIN_RANGE))
         for i in range(len(DOMAIN_RANGE)):
             domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
             handle = open(lock_dir / f"{domain}.lock", "w")
@@ -131,6 +136,15 @@ def run_graph(scenario_path: str | Path, out: str | Path, *, mode: str, leveling
                 "stuck_samples": params.stuck_samples,
                 "use_sim_time": True}, env, log_dir)
             procs.append(controller)
+            # Discovery is asynchronous: the plant must not start before the recorder is
+            # matched to the controller's publishers, or the first setpoints go unrecorded.
+            wanted = [f"recorder: matched {t} publishers=1" for t in CONTROLLER_TOPICS]
+            _wait_until(lambda: all(w in recorder.log.read_text(errors="replace") for w in wanted)
+                        or controller.popen.poll() is not None, recorder, 60.0,
+                        "was not matched to the controller's topics")
+            if controller.popen.poll() is not None:
+                raise GraphError(f"controller exited with code {controller.popen.returncode} at "
+                                 f"start-up: {controller.last_lines()}")
             plant_params = {"scenario": str(Path(scenario_path).resolve()), "mode": mode,
                             "wait_subscribers": 2, "duration": float(duration)}
             plant_params.update(extra_plant_params or {})

@@ -17,6 +17,7 @@ import sys
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -61,7 +62,8 @@ class Recorder(Node):
             return
         self.bag.add_topic(topic, msgtype)
         self.create_subscription(cls, topic, lambda raw, t=topic: self._on_message(t, raw), qos,
-                                 raw=True)
+                                 raw=True, event_callbacks=SubscriptionEventCallbacks(
+                                     matched=lambda info, t=topic: self._on_matched(t, info)))
         self.subscribed.add(topic)
 
     def _discover(self) -> None:
@@ -80,6 +82,12 @@ class Recorder(Node):
                                  reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
                 self._subscribe(topic, types[0], qos)
+
+    def _on_matched(self, topic: str, info) -> None:
+        # `crane-sim run` starts the plant only once these lines show the recorder matched
+        # to the controller's topics, so no setpoint is published before it is recorded.
+        print(f"recorder: matched {topic} publishers={info.current_count}", file=sys.stderr,
+              flush=True)
 
     def _on_message(self, topic: str, raw: bytes) -> None:
         self.bag.write(topic, self.get_clock().now().nanoseconds, raw)
