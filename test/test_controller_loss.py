@@ -92,9 +92,13 @@ def test_plant_locks_on_controller_loss_and_resumes(tmp_path):
     assert all(b - a == ts_ns for a, b in zip(stamps, stamps[1:])), "kept simulating, no gap"
     assert len(states) == round(7.0 / params.ts) + 1
     setpoint_samples = sorted(ns(m.sample_stamp) for _, m in bag["/crane/cylinder_setpoint"])
-    gap = [(a, b) for a, b in zip(setpoint_samples, setpoint_samples[1:]) if b - a > 3 * ts_ns]
-    assert len(gap) == 1, "one outage"
-    last_before, first_after = gap[0]
+    gaps = sorted(((b - a, a, b) for a, b in zip(setpoint_samples, setpoint_samples[1:])),
+                  reverse=True)
+    _, last_before, first_after = gaps[0]
+    # The longest silence is the outage: it covers the kill (2.5 s) and the restart (3.5 s).
+    assert last_before <= 2.6e9 and first_after >= 3.5e9, (last_before, first_after)
+    # Any other hiccup of the realtime graph is too short to lock the cylinder.
+    assert all(length < LOCK_AFTER * ts_ns for length, _, _ in gaps[1:]), gaps[:3]
     status = [m for _, m in bag["/crane/plant_status"]]
     locked = [ns(m.header.stamp) for m in status if m.mode == 1]
     assert locked, "the plant locked the cylinder"
