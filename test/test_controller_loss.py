@@ -8,7 +8,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from crane_sim.bag import read_messages
-from crane_sim.graph import DomainLease, start_node, stop
+from crane_sim.graph import DomainLease, start_node
 from crane_sim.rosutil import message_class, qos_for
 from crane_sim.runner import leveling_params
 from crane_sim.scenario import load_scenario
@@ -76,11 +76,11 @@ def test_plant_locks_on_controller_loss_and_resumes(tmp_path):
                                     controller_params, env, logs)
             procs.append(controller)
             assert plant.popen.wait(30) == 0, plant.last_lines()
-            stop(controller)
-            assert stop(recorder) == 0
+            controller.stop()
+            assert recorder.stop() == 0
         finally:
             for proc in procs:
-                stop(proc, timeout=3)
+                proc.stop(timeout=3)
             node.destroy_node()
             rclpy.shutdown()
             os.environ["ROS_DOMAIN_ID"] = old_domain

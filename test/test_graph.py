@@ -186,14 +186,11 @@ def test_check_controller_reports_our_controller_conformant(tmp_path, capsys):
                                                       "stroke_limit": params.stroke_limit,
                                                       "rate_limit": params.rate_limit,
                                                       "use_sim_time": True})])
-
-            class Proc:
-                popen = controller
             try:
                 code = main(["check-controller", "--scenario", str(scenario), "--seconds", "2.0",
                              "--json", str(tmp_path / "check.json")])
             finally:
-                stop(Proc)
+                stop(controller)
         finally:
             os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
     report = json.loads((tmp_path / "check.json").read_text())

@@ -64,6 +64,9 @@ class NodeProcess:
     popen: subprocess.Popen
     log: Path
 
+    def stop(self, timeout: float = 10.0) -> int:
+        return stop(self.popen, timeout)
+
     def last_lines(self, n: int = 3) -> str:
         try:
             lines = [l for l in self.log.read_text(errors="replace").splitlines() if l.strip()]
@@ -90,17 +93,25 @@ def start_node(name: str, module: str, params: dict, env: dict, log_dir: Path) -
     return NodeProcess(name, popen, log)
 
 
-def stop(proc: NodeProcess, timeout: float = 10.0) -> int:
+def stop(popen: subprocess.Popen, timeout: float = 10.0) -> int:
     """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
     for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-        if proc.popen.poll() is not None:
+        if popen.poll() is not None:
             break
-        proc.popen.send_signal(sig)
+        popen.send_signal(sig)
         try:
-            proc.popen.wait(wait)
+            popen.wait(wait)
         except subprocess.TimeoutExpired:
             continue
-    return proc.popen.wait()
+    return popen.wait()
+
+
+def check_alive(procs, when: str) -> None:
+    """GraphError naming the first of ``procs`` that has exited, with its last log lines."""
+    for proc in procs:
+        if proc.popen.poll() is not None:
+            raise GraphError(f"{proc.name} exited with code {proc.popen.returncode} {when}: "
+                             f"{proc.last_lines()}")
 
 
 def run_graph(scenario_path: str | Path, out: str | Path, *, mode: str, leveling: bool,
@@ -128,7 +139,7 @@ def run_graph(scenario_path: str | Path, out: str | Path, *, mode: str, leveling
             recorder = start_node("recorder", "crane_sim.recorder_node",
                                   {"output": str(out), "use_sim_time": True}, env, log_dir)
             procs.append(recorder)
-            _wait_until(lambda: out.exists(), recorder, 30.0, "did not open its bag")
+            _wait_until(lambda: out.exists(), [recorder], 30.0, "recorder did not open its bag")
             controller = start_node("controller", "crane_leveling.controller_node", {
                 "ts": params.ts, "h_g": params.h_g, "stroke_limit": params.stroke_limit,
                 "rate_limit": params.rate_limit, "leveling_enabled": leveling, "law": law,
@@ -139,12 +150,9 @@ def run_graph(scenario_path: str | Path, out: str | Path, *, mode: str, leveling
             # Discovery is asynchronous: the plant must not start before the recorder is
             # matched to the controller's publishers, or the first setpoints go unrecorded.
             wanted = [f"recorder: matched {t} publishers=1" for t in CONTROLLER_TOPICS]
-            _wait_until(lambda: all(w in recorder.log.read_text(errors="replace") for w in wanted)
-                        or controller.popen.poll() is not None, recorder, 60.0,
-                        "was not matched to the controller's topics")
-            if controller.popen.poll() is not None:
-                raise GraphError(f"controller exited with code {controller.popen.returncode} at "
-                                 f"start-up: {controller.last_lines()}")
+            _wait_until(lambda: all(w in recorder.log.read_text(errors="replace") for w in wanted),
+                        [recorder, controller], 60.0, "recorder was not matched to the "
+                        "controller's topics")
             plant_params = {"scenario": str(Path(scenario_path).resolve()), "mode": mode,
                             "wait_subscribers": 2, "duration": float(duration)}
             plant_params.update(extra_plant_params or {})
@@ -152,37 +160,33 @@ def run_graph(scenario_path: str | Path, out: str | Path, *, mode: str, leveling
             procs.append(plant)
             deadline = time.monotonic() + timeout
             while plant.popen.poll() is None:
-                for other in (recorder, controller):
-                    if other.popen.poll() is not None:
-                        raise GraphError(f"{other.name} exited with code {other.popen.returncode} "
-                                         f"during the run: {other.last_lines()}")
+                check_alive([recorder, controller], "during the run")
                 if time.monotonic() > deadline:
                     raise GraphError(f"plant did not finish within {timeout} s")
                 time.sleep(0.05)
             if plant.popen.returncode != 0:
                 raise GraphError(f"plant exited with code {plant.popen.returncode}: "
                                  f"{plant.last_lines()}")
-            code = stop(controller)
+            code = controller.stop()
             if code not in (0, 130, -signal.SIGINT):
                 raise GraphError(f"controller exited with code {code}: {controller.last_lines()}")
-            code = stop(recorder)
+            code = recorder.stop()
             if code != 0 or not (out / "metadata.yaml").is_file():
                 raise GraphError(f"recorder exited with code {code} without closing the bag: "
                                  f"{recorder.last_lines()}")
         except BaseException:
             for proc in reversed(procs):
-                stop(proc, timeout=3.0)
+                proc.stop(timeout=3.0)
             raise
     return {"bag": str(out), "domain": lease.domain, "logs": str(log_dir),
             "published": plant.last_lines(1)}
 
 
-def _wait_until(condition, proc: NodeProcess, timeout: float, what: str) -> None:
+def _wait_until(condition, procs: list[NodeProcess], timeout: float, what: str) -> None:
+    """Wait for ``condition`` while every one of ``procs`` stays alive."""
     deadline = time.monotonic() + timeout
     while not condition():
-        if proc.popen.poll() is not None:
-            raise GraphError(f"{proc.name} exited with code {proc.popen.returncode} at start-up: "
-                             f"{proc.last_lines()}")
+        check_alive(procs, "at start-up")
         if time.monotonic() > deadline:
-            raise GraphError(f"{proc.name} {what} within {timeout} s")
+            raise GraphError(f"{what} within {timeout} s")
         time.sleep(0.05)

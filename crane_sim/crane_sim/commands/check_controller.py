@@ -84,9 +84,7 @@ def run(args) -> int:
         plant_err = plant.stderr.read()
     finally:
         if plant.poll() is None:
-            class _P:  # adapter for graph.stop
-                popen = plant
-            stop(_P)
+            stop(plant)
         node.destroy_node()
         rclpy.try_shutdown()
     if plant.returncode != 0:
