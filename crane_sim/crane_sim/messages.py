@@ -124,6 +124,23 @@ def leveling_status(stamp: Stamp, setpoint, counters, law: str) -> dict:
     }
 
 
+def plant_status(stamp: Stamp, mode: str, detail: str, *, gamma: float = 0.0,
+                 retraction: float = 0.0, retraction_rate: float = 0.0,
+                 samples_received: int = 0, missed_samples: int = 0, stale_samples: int = 0,
+                 fallback_count: int = 0) -> dict:
+    """/crane/plant_status: the plant's own supervision (setpoints in realtime mode, numerical
+    conditions), in the LevelingStatus layout with law "plant"."""
+    from types import SimpleNamespace
+
+    setpoint = SimpleNamespace(mode=mode, predicted_roll=0.0, predicted_linkage_angle=0.0,
+                               gamma=gamma, retraction=retraction,
+                               retraction_rate=retraction_rate, clipped=False, detail=detail)
+    counters = SimpleNamespace(samples_received=samples_received, missed_samples=missed_samples,
+                               invalid_samples=0, stale_samples=stale_samples, clipped_count=0,
+                               fallback_count=fallback_count)
+    return leveling_status(stamp, setpoint, counters, "plant")
+
+
 def _nan_to_zero(value) -> float:
     value = float(value) if value is not None else 0.0
     return value if np.isfinite(value) else 0.0

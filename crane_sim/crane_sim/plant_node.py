@@ -19,7 +19,6 @@ from __future__ import annotations
 import sys
 import time
 from collections import deque
-from types import SimpleNamespace
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -100,7 +99,7 @@ class PlantNode(Node):
         self.missed_total = 0
         self.late_total = 0
         self.locked_by_plant = False
-        self.last_target = None  # SimpleNamespace(retraction, locked) or None: hold
+        self.last_target = None  # the last CylinderSetpoint received, or None: hold
         self.tick_lags: list[float] = []  # realtime: s each period started after its due time
         # sensor-to-setpoint latency: steady wall time (s) sample k went out / its setpoint came in
         self.published_at: dict[int, float] = {}
@@ -135,15 +134,12 @@ class PlantNode(Node):
 
     def publish_status(self, stamp: m.Stamp, detail: str) -> None:
         mode = "LOCKED" if self.locked_by_plant else "ACTIVE"
-        setpoint = SimpleNamespace(
-            mode=mode, predicted_roll=0.0, predicted_linkage_angle=0.0, gamma=0.0,
-            retraction=self.plant.retraction, retraction_rate=self.plant.retraction_rate,
-            clipped=False, detail=detail)
-        counters = SimpleNamespace(samples_received=self.published[tp.INCLINOMETER.name],
-                                   missed_samples=self.missed_total, invalid_samples=0,
-                                   stale_samples=self.late_total, clipped_count=0,
-                                   fallback_count=self.missed_total)
-        self.publish([(tp.PLANT_STATUS, m.leveling_status(stamp, setpoint, counters, "plant"))])
+        status = m.plant_status(stamp, mode, detail, retraction=self.plant.retraction,
+                                retraction_rate=self.plant.retraction_rate,
+                                samples_received=self.published[tp.INCLINOMETER.name],
+                                missed_samples=self.missed_total, stale_samples=self.late_total,
+                                fallback_count=self.missed_total)
+        self.publish([(tp.PLANT_STATUS, status)])
 
     @property
     def finished(self) -> bool:

@@ -33,18 +33,15 @@ def plant_messages(stamp: m.Stamp, sensors, state, faults=None, monitor=None) ->
     the hinge at its limit or an unloaded wheel starts or ends, a /crane/plant_status says so.
     """
     if not faults:
-        items = [(tp.CLOCK, m.clock(stamp)),
-                 (tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
-                 (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors)),
-                 (tp.STATE, m.crane_state(stamp, state))]
+        sensor_items = [(tp.INCLINOMETER, m.inclinometer(stamp, sensors)),
+                        (tp.LINKAGE_ANGLE, m.linkage_angle(stamp, sensors))]
     else:
         readings = faults.readings(stamp.nanoseconds, sensors)
-        items = [(tp.CLOCK, m.clock(stamp)),
-                 *[(tp.INCLINOMETER, m.inclinometer(m.Stamp(r.stamp_ns), r))
-                   for r in readings["inclinometer"]],
-                 *[(tp.LINKAGE_ANGLE, m.linkage_angle(m.Stamp(r.stamp_ns), r))
-                   for r in readings["linkage"]],
-                 (tp.STATE, m.crane_state(stamp, state))]
+        sensor_items = [*[(tp.INCLINOMETER, m.inclinometer(m.Stamp(r.stamp_ns), r))
+                          for r in readings["inclinometer"]],
+                        *[(tp.LINKAGE_ANGLE, m.linkage_angle(m.Stamp(r.stamp_ns), r))
+                          for r in readings["linkage"]]]
+    items = [(tp.CLOCK, m.clock(stamp)), *sensor_items, (tp.STATE, m.crane_state(stamp, state))]
     report = monitor.update(state) if monitor is not None else None
     if report is not None:
         items.append((tp.PLANT_STATUS, condition_status(stamp, state, report, monitor)))
@@ -54,17 +51,11 @@ def plant_messages(stamp: m.Stamp, sensors, state, faults=None, monitor=None) ->
 def condition_status(stamp: m.Stamp, state, detail: str, monitor) -> dict:
     """A /crane/plant_status reporting the plant's numerical conditions (FAULT while the
     integrator has failed)."""
-    from types import SimpleNamespace
-
     mode = "FAULT" if "integrator" in monitor.active else "ACTIVE"
-    setpoint = SimpleNamespace(mode=mode, predicted_roll=0.0, predicted_linkage_angle=0.0,
-                               gamma=float(state.chassis_relative_roll),
-                               retraction=float(state.retraction),
-                               retraction_rate=float(getattr(state, "retraction_rate", 0.0)),
-                               clipped=False, detail=detail)
-    counters = SimpleNamespace(samples_received=0, missed_samples=0, invalid_samples=0,
-                               stale_samples=0, clipped_count=0, fallback_count=monitor.reports)
-    return m.leveling_status(stamp, setpoint, counters, "plant")
+    return m.plant_status(stamp, mode, detail, gamma=float(state.chassis_relative_roll),
+                          retraction=float(state.retraction),
+                          retraction_rate=float(getattr(state, "retraction_rate", 0.0)),
+                          fallback_count=monitor.reports)
 
 
 SENSOR_CHANNELS = {tp.INCLINOMETER.name: "inclinometer", tp.LINKAGE_ANGLE.name: "linkage"}
