@@ -137,8 +137,6 @@ def read_messages(path: str | Path, topics: Iterable[str]) -> dict[str, list[tup
         try:
             for conn, stamp, raw in reader.messages(connections=conns):
                 result[conn.topic].append((stamp, store.deserialize_cdr(raw, conn.msgtype)))
-        except BagError:
-            raise
         except Exception as exc:
             raise BagError(f"{path}: truncated or corrupt data ({exc.__class__.__name__}: {exc})") from None
         return result
