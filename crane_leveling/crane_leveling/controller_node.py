@@ -49,6 +49,7 @@ from std_msgs.msg import String
 from crane_msgs import contract
 from crane_msgs.msg import CylinderSetpoint, Inclinometer, LevelingStatus, LinkageAngle
 
+from .executors import spin
 from .law import LAWS, LevelingParams, Setpoint, make_law
 from .pairing import INCLINOMETER, LINKAGE, SensorPairing, SensorReading
 from .params_file import NODE_NAME, node_key_matches, params_json
@@ -491,12 +492,12 @@ def main(args: list[str] | None = None) -> None:
     try:
         node = LevelingController()
         if node.get_parameter("use_sim_time").value:
-            rclpy.spin(node)
+            spin(node)
         else:  # on the wall clock (realtime, HIL): no collector pauses, SCHED_FIFO if granted
             from crane_leveling.realtime import RealtimeSection
 
             with RealtimeSection():
-                rclpy.spin(node)
+                spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
