@@ -13,23 +13,34 @@ Parameters:
 
 from __future__ import annotations
 
+import bisect
+import contextlib
 import fnmatch
 import signal
+import struct
 import sys
+import time
+from collections import deque
+from collections.abc import Mapping
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from crane_sim.io.bag import BagError, BagWriter, offered_qos
 from crane_sim.io.msgtypes import typestore
-from crane_sim.io.topics import ALL_TOPICS, BY_NAME, BY_RELATIVE_NAME, DEFAULT_NAMESPACE
+from crane_sim.io.topics import ALL_TOPICS, BY_NAME, BY_RELATIVE_NAME, CLOCK, DEFAULT_NAMESPACE
 from crane_sim.nodes.ros import message_class, qos_for
 
 DISCOVERY_PERIOD = 0.2  # s
+BURST_PAUSE_S = 0.002
+"""s the recorder waits after each wake-up before the next (messages are taken in bursts)"""
+CLOCK_HISTORY = 4096
+"""/clock receipts kept to stamp messages taken late (minutes of sim time at 40 ms)"""
 
 
 class Recorder(Node):
@@ -59,6 +70,13 @@ class Recorder(Node):
         self.patterns = [p for p in self.get_parameter("topics").value if p]
         self.bag = BagWriter(output)
         self.subscribed: set[str] = set()
+        # every recorded topic's (name, subscription), /clock first (see _drain)
+        self._recorded: list[tuple[str, Subscription]] = []
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._clock_topic = CLOCK.resolve(namespace)
+        # use_sim_time: (receipt time ns as rmw gives it, sim time ns) of the latest /clock
+        # messages, to stamp every message with the sim time at its receipt
+        self._clock_history: deque[tuple[int, int]] = deque(maxlen=CLOCK_HISTORY)
         for topic in self.patterns:
             # a contract topic: by its relative name, or its full name in the default namespace
             spec = BY_RELATIVE_NAME.get(topic) or BY_NAME.get(topic)
@@ -84,10 +102,10 @@ class Recorder(Node):
             self.subscribed.add(topic)
             return
         self.bag.add_topic(topic, msgtype, offered)
-        self.create_subscription(
+        sub = self.create_subscription(
             cls,
             topic,
-            lambda raw, t=topic: self._on_message(t, raw),
+            lambda raw, info, t=topic: self._on_message(t, raw, info),
             qos,
             raw=True,
             event_callbacks=SubscriptionEventCallbacks(
@@ -95,6 +113,10 @@ class Recorder(Node):
             ),
         )
         self.subscribed.add(topic)
+        if topic == self._clock_topic:
+            self._recorded.insert(0, (topic, sub))
+        else:
+            self._recorded.append((topic, sub))
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -132,13 +154,72 @@ class Recorder(Node):
             flush=True,
         )
 
-    def _on_message(self, topic: str, raw: bytes) -> None:
-        self.bag.write(topic, self.get_clock().now().nanoseconds, raw)
+    def _on_message(self, topic: str, raw: bytes, info: Mapping[str, int]) -> None:
+        self._record(topic, raw, info)
+        self._drain()
+
+    def _record(self, topic: str, raw: bytes, info: Mapping[str, int]) -> None:
+        """One message to the bag, stamped with its receive time on the node clock: under
+        use_sim_time the newest /clock received before it (what the node clock showed when
+        it arrived, however late it is written)."""
+        received = info["received_timestamp"]
+        if self._sim_time and topic == self._clock_topic:
+            self._clock_history.append((received, clock_ns(raw)))
+        stamp = self._sim_stamp(received) if self._sim_time else None
+        self.bag.write(topic, self.get_clock().now().nanoseconds if stamp is None else stamp, raw)
+
+    def _sim_stamp(self, received: int) -> int | None:
+        history = self._clock_history
+        if history and received > history[-1][0]:
+            self._drain_clock()  # a /clock received before this message may still be queued
+        at = bisect.bisect_right(history, received, key=lambda entry: entry[0])
+        return history[at - 1][1] if at else None
+
+    def _drain_clock(self) -> None:
+        if self._recorded and self._recorded[0][0] == self._clock_topic:
+            self._take_all(*self._recorded[0])
+
+    def _drain(self) -> None:
+        """Take every message already received on every recorded topic (/clock first): one
+        wake-up of the executor records a whole burst (a lockstep period is seven messages),
+        so the executor's cost per wake-up (its wait set rebuilt in Python) is paid once per
+        burst, not once per message."""
+        for topic, sub in self._recorded:
+            self._take_all(topic, sub)
+
+    def _take_all(self, topic: str, sub: Subscription) -> None:
+        with sub.handle:
+            while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                self._record(topic, *taken)
 
     def close(self) -> None:
+        # what was received after the last wake-up (a recorder behind a fast lockstep loop)
+        with contextlib.suppress(Exception):
+            self._drain()
         self.bag.close()
         counts = ", ".join(f"{t}={n}" for t, n in sorted(self.bag.counts.items()))
         print(f"recorder: bag {self.bag.path} closed ({counts})", file=sys.stderr, flush=True)
+
+
+def clock_ns(raw: bytes) -> int:
+    """The time (ns) in the CDR bytes of a rosgraph_msgs/Clock (encapsulation, sec, nanosec)."""
+    order = "<" if raw[1] & 1 else ">"
+    sec, nanosec = struct.unpack_from(order + "iI", raw, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def spin_in_bursts(node: Node, pause: float = BURST_PAUSE_S) -> None:
+    """Spin ``node`` until shutdown, pausing ``pause`` s after each wake-up so that what
+    arrives meanwhile is taken in one go (the recorder is not on any loop's path: its
+    delay costs nothing, its CPU is the CPU the plant and controller lack)."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=0.1)
+            time.sleep(pause)
+    finally:
+        executor.remove_node(node)
 
 
 def main(args=None) -> int:
@@ -148,7 +229,7 @@ def main(args=None) -> int:
     recorder = None
     try:
         recorder = Recorder()
-        rclpy.spin(recorder)
+        spin_in_bursts(recorder)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except BagError as err:
