@@ -37,7 +37,7 @@ from crane_sim.io import messages as m
 from crane_sim.io import topics as tp
 from crane_sim.io.scenario import load_scenario
 from crane_sim.io.schema import ConfigError
-from crane_sim.nodes.ros import message_class, qos_for, to_rclpy
+from crane_sim.nodes.ros import ReusedMessages, message_class, qos_for
 from crane_sim.sim.loop import (
     ClosedLoop,
     Command,
@@ -178,6 +178,8 @@ class PlantNode(Node):
         self.executor_ = _make_executor()
         self.executor_.add_node(self)
         self.published = dict.fromkeys(self.pubs, 0)
+        # one message object per per-sample topic, filled in place (cheaper than a new one)
+        self.messages = ReusedMessages((tp.CLOCK, tp.INCLINOMETER, tp.LINKAGE_ANGLE, tp.STATE))
         # sensor-to-setpoint latency: steady wall time (s) sample k went out / its setpoint came in
         self.published_at: dict[int, float] = {}
         self.setpoint_arrivals: dict[int, float] = {}
@@ -235,7 +237,7 @@ class PlantNode(Node):
     # -- publishing -------------------------------------------------------------------
     def publish(self, items) -> None:
         for spec, fields in items:
-            self.pubs[spec.name].publish(to_rclpy(spec.msgtype, fields))
+            self.pubs[spec.name].publish(self.messages.convert(spec, fields))
             self.published[spec.name] += 1
 
     def publish_sample(self, sample: PlantSample) -> None:
@@ -315,7 +317,12 @@ class LockstepTransport:
         self.timeout = timeout
 
     def publish(self, sample: PlantSample) -> None:
-        self.node.publish_sample(sample)
+        # The controller's input first: state and markers (the bigger part of the work) are
+        # built and published while the controller computes the setpoint.
+        node = self.node
+        node.publish(sample.sensor_messages())
+        node.published_at.setdefault(sample.stamp.nanoseconds, time.monotonic())
+        node.publish(sample.record_messages())
 
     def command(self, sample: PlantSample) -> Command:
         stamp = sample.awaited

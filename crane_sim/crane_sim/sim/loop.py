@@ -125,6 +125,10 @@ class PlantSample:
 
     def messages(self) -> list[Message]:
         """The messages of the sample, in publication order (clock first)."""
+        return [*self.sensor_messages(), *self.record_messages()]
+
+    def sensor_messages(self) -> list[Message]:
+        """The first messages of the sample: the clock and what the controller reads."""
         return [
             (tp.CLOCK, m.clock(self.stamp)),
             *[
@@ -135,6 +139,12 @@ class PlantSample:
                 (tp.LINKAGE_ANGLE, m.linkage_angle(m.Stamp(r.stamp_ns), r))
                 for r in self.readings[LINKAGE]
             ],
+        ]
+
+    def record_messages(self) -> list[Message]:
+        """The rest of the sample, published after :meth:`sensor_messages`: ground truth,
+        markers, status (a DDS plant builds them while the controller computes)."""
+        return [
             (tp.STATE, m.crane_state(self.stamp, self.state)),
             (tp.MARKERS, mk.crane_markers_cdr(self.stamp, self.state)),
             *([(tp.PLANT_STATUS, self.status)] if self.status is not None else []),
