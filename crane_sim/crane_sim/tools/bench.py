@@ -70,7 +70,7 @@ PAPER = REPO / "config" / "scenarios" / "paper.yaml"
 TARGETS = {
     "offline_rtf": 100.0,  # x real time, in-loop
     "offline_speedup_vs_paper": 5.0,  # x faster than scipy RK45 at equal or better accuracy
-    "lockstep_rtf": 20.0,
+    "lockstep_rtf": 40.0,  # x real time, the loop (issue 17)
     "realtime_jitter_p99_ms": 1.0,  # with a second process loading one core
     "realtime_latency_p99_ms": 3.0,
     "study_speedup_2": 1.8,  # 2 local Dask workers over 1
@@ -660,7 +660,7 @@ def table(results: dict[str, Any]) -> str:
                 "lockstep graph",
                 f"loop real-time factor (median of {len(lock)})",
                 f"{rtf:.1f}x",
-                "20x",
+                f"{TARGETS['lockstep_rtf']:.0f}x",
                 rtf >= TARGETS["lockstep_rtf"],
             )
         )
