@@ -12,7 +12,7 @@ def make_executor() -> Executor:
     instead of rebuilding a wait set in Python on every spin: a fraction of the CPU per
     message, which in a lockstep graph on a loaded machine is the loop's pace."""
     try:
-        from rclpy.experimental import EventsExecutor
+        from rclpy.experimental.events_executor import EventsExecutor
     except ImportError:  # rclpy before Jazzy
         return SingleThreadedExecutor()
     return EventsExecutor()
