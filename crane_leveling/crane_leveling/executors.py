@@ -23,7 +23,7 @@ def spin(node: Node) -> None:
     executor = make_executor()
     executor.add_node(node)
     try:
-        # spin_once in a loop: the EventsExecutor's own spin() (rclpy 10.0.x) busy-waits
+        # spin_once in a loop: the EventsExecutor's own spin() (rclpy 9.1) busy-waits
         # without dispatching anything
         while node.context.ok():
             executor.spin_once(timeout_sec=0.1)
