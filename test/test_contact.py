@@ -16,12 +16,15 @@ from scipy.optimize import brentq
 
 from crane_sim.io.scenario import load_scenario, load_vehicle
 from crane_sim.io.schema import ConfigError
+from crane_sim.model.contact import brentq as own_brentq
 from crane_sim.model.contact import (
     KALKER_POISSON,
     PURE_ROLLING,
     ContactEllipse,
     ContactParameters,
     creep_coefficients,
+    ellipe,
+    ellipk,
     hertz_ellipse,
     kalker_coefficients,
     shen_hedrick_elkins,
@@ -133,6 +136,48 @@ def test_hertz_circle_and_kalker_scaling():
     f1 = np.array(creep_coefficients(40e3, 0.42, ContactParameters()))
     f2 = np.array(creep_coefficients(320e3, 0.42, ContactParameters()))
     assert f2 / f1 == pytest.approx([4.0, 4.0, 8.0, 16.0], rel=1e-6)  # c ~ N^(1/3)
+
+
+def test_elliptic_integrals_and_root_finder_equal_scipy():
+    """contact's own K(m), E(m) and brentq (a run must not import scipy.special and
+    scipy.optimize for one ellipse) against scipy's, to the last bit, and the Hertz ellipse
+    against the same formula solved with scipy."""
+    from scipy.special import ellipe as scipy_e
+    from scipy.special import ellipk as scipy_k
+
+    rng = np.random.default_rng(17)
+    ms = np.concatenate(
+        [rng.uniform(0, 1, 4000), 1 - 10 ** rng.uniform(-17, 0, 2000), [0.0, 0.5, 1.0]]
+    )
+    for m in ms:
+        assert ellipk(float(m)) == scipy_k(m) or (math.isinf(ellipk(m)) and np.isinf(scipy_k(m)))
+        assert ellipe(float(m)) == scipy_e(m)
+    assert math.isnan(ellipk(1.5)) and math.isnan(ellipe(-0.5))
+    for f, a, b in (
+        (lambda x: math.cos(x) - x, 0.0, 2.0),
+        (lambda x: x**3 - 2 * x - 5, 0.1, 4.0),
+        (lambda x: math.exp(x) - 3, -1.0, 5.0),
+        (lambda x: math.atan(x - 1.1), -3.0, 3.0),
+    ):
+        for xtol in (1e-14, 1e-6):
+            assert own_brentq(f, a, b, xtol=xtol) == brentq(f, a, b, xtol=xtol)
+    with pytest.raises(ValueError, match="different signs"):
+        own_brentq(lambda x: x * x + 1, -1.0, 1.0)
+    # the ellipse: B/A = ((a/b)^2 E - K) / (K - E) solved by scipy (Johnson 4.2)
+    for force, wheel, rail in ((80e3, 0.42, 0.3), (5e3, 0.3, 0.05), (2e5, 0.5, 2.0)):
+        small, large = sorted((0.5 / wheel, 0.5 / rail))
+        e_star = 2.1e11 / (2 * (1 - KALKER_POISSON**2))
+
+        def residual(e: float) -> float:
+            k, ee = scipy_k(e * e), scipy_e(e * e)
+            return float((ee / (1 - e * e) - k) / (k - ee) - large / small)
+
+        e = brentq(residual, 1e-6, 1 - 1e-12, xtol=1e-14)
+        k, ee = scipy_k(e * e), scipy_e(e * e)
+        major = (3 * force * (k - ee) / (2 * math.pi * e_star * e * e * small)) ** (1 / 3)
+        ellipse = hertz_ellipse(force, wheel, rail, 2.1e11)
+        assert max(ellipse.a, ellipse.b) == major
+        assert min(ellipse.a, ellipse.b) == major * math.sqrt(1 - e * e)
 
 
 def test_kalker_table_against_slender_ellipse_asymptotes():

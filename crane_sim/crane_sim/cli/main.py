@@ -13,18 +13,22 @@ from crane_sim.io.schema import ConfigError
 EXIT_BAD_INPUT = 2
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``crane-sim`` parser with every sub-command, or with the one named ``only`` (its
+    module alone is imported: a run does not pay for the imports of the others)."""
     parser = argparse.ArgumentParser(
         prog="crane-sim", description="Railway crane leveling simulator."
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         importlib.import_module(f"crane_sim.cli.{name.replace('-', '_')}").register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    # a known command first: only its module is imported (help and errors list them all)
+    args = build_parser(argv[0] if argv and argv[0] in COMMANDS else None).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except ConfigError as err:
