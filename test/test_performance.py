@@ -52,6 +52,63 @@ def test_compiled_period_equals_python_loop():
     assert c.accepted > 1
 
 
+@pytest.mark.unit
+def test_compiled_model_equals_casadi_and_is_cached_by_its_sources(tmp_path, monkeypatch):
+    """The cached library's static forces, outputs and solids equal CasADi's virtual machine
+    bit for bit (so a run that loads it instead of building the model is unchanged); the
+    cache key follows h_g and the model's sources, and a cached entry loads without building
+    the symbolic model."""
+    from crane_sim.io.scenario import load_scenario
+    from crane_sim.model import equations, integrator
+    from crane_sim.model.bodies import solids_function
+    from crane_sim.model.dynamics import motion_channels
+    from crane_sim.model.plant import CranePlant
+
+    plant = CranePlant(load_scenario(PAPER))
+    compiled = plant.dynamics.period_integrator()
+    if not compiled.compiled:
+        pytest.skip("no C compiler: only the virtual machine exists")
+    assert compiled.static_c is not None and compiled.outputs_c is not None
+    assert compiled.solids_c is not None
+    functions = equations.build()
+    rng = np.random.default_rng(3)
+    pos, vel, _ = motion_channels(plant.trajectory.at(0.3))
+    p = plant.dynamics.p
+    fixed = plant.dynamics._poser.fixed if plant.dynamics._poser else None
+    assert fixed is not None
+    for _ in range(20):
+        q, qd = plant.q + rng.normal(0, 1e-3, 7), rng.normal(0, 1e-2, 7)
+        u, ud = np.append(pos, rng.normal(0, 0.01)), np.append(vel, rng.normal(0, 0.01))
+        F, J = functions["static"](q, u, p)
+        F_c, J_c = compiled.static_c(q, u, p)
+        np.testing.assert_array_equal(F_c, F.full())
+        np.testing.assert_array_equal(J_c, J.full())
+        zero = np.zeros(len(u))
+        for got, want in zip(
+            compiled.outputs_c(q, qd, u, ud, zero, p), functions["outputs"](q, qd, u, ud, zero, p)
+        ):
+            np.testing.assert_array_equal(got, want.full())
+        x = np.concatenate([q, u, fixed])
+        np.testing.assert_array_equal(compiled.solids_c(x)[0], solids_function()(x).full())
+    h_g = plant.dynamics.h_g
+    assert integrator.model_key(h_g) != integrator.model_key(h_g * (1 + 1e-15))
+    # a fresh cache: built, compiled and stored once; then loaded without building
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    built = []
+    monkeypatch.setattr(equations, "build", lambda: built.append(1) or functions)
+    assert integrator.PeriodIntegrator(h_g).compiled and built == [1]
+    assert sorted(f.suffix for f in (tmp_path / "crane_sim").iterdir()) == [".json", ".so"]
+    again = integrator.PeriodIntegrator(h_g)
+    assert again.compiled and built == [1]
+    np.testing.assert_array_equal(
+        again.static_c(plant.q, u, p)[1], compiled.static_c(plant.q, u, p)[1]
+    )
+    # other sources are another key (a stale library is never loaded)
+    key = integrator.model_key(h_g)
+    monkeypatch.setattr(integrator, "_MODEL_SOURCES", ("equations.py", "integrator.py"))
+    assert integrator.model_key(h_g) != key
+
+
 @pytest.mark.graph
 def test_sweep_is_an_alias_of_a_study(tmp_path):
     scenario = short_scenario(tmp_path, duration=0.4)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -287,7 +288,9 @@ def solids_function() -> ca.Function:
 class SolidPoser:
     """Poses every solid of one vehicle (the outlines fixed, q and u per sample)."""
 
-    def __init__(self, outlines: Outlines, p: FloatArray):
+    def __init__(self, outlines: Outlines, p: FloatArray, compiled: Any = None):
+        """``compiled``: ``solids_function`` as compiled C (``integrator._CFunction``), or
+        None for CasADi's virtual machine."""
         self.outlines, self.p = outlines, p
         o = outlines
         vector = np.array(
@@ -321,10 +324,22 @@ class SolidPoser:
             (small, small, small),
             (CG_DIAMETER, CG_DIAMETER, CG_DIAMETER),
         ][: self.count]
-        self.function = solids_function()
+        self._compiled = compiled
+        self._function: ca.Function | None = None
+
+    @property
+    def function(self) -> ca.Function:
+        """``solids_function()`` (built on first use)."""
+        if self._function is None:
+            self._function = solids_function()
+        return self._function
 
     def __call__(self, q: FloatArray, u: FloatArray) -> Solids:
-        flat = self.function(np.concatenate([q, u, self.fixed])).full().reshape(-1)
+        x = np.concatenate([q, u, self.fixed])
+        if self._compiled is not None:
+            flat = self._compiled(x)[0].reshape(-1)
+        else:
+            flat = self.function(x).full().reshape(-1)
         n = len(SOLID_NAMES)
         poses = flat[: 16 * n].reshape(n, 16)[: self.count]
         cylinder = flat[16 * n :]

@@ -113,11 +113,16 @@ class CraneDynamics:
         self.params = params
         self.load = load or LoadCase()
         self.h_g = params.h_g
-        self.functions = model.build()
         self.p = self._parameter_vector()
         self._dopri: PeriodIntegrator | None = None
         self.outlines = outlines_of(geometry, params, self.load.cg if self.load.mass > 0 else None)
         self._poser: SolidPoser | None = None
+
+    @property
+    def functions(self) -> dict[str, ca.Function]:
+        """The model's CasADi functions (``equations.build``: built on first use, then cached
+        for the process; a run with a cached compiled model never needs them)."""
+        return model.build()
 
     # -- parameters ---------------------------------------------------------------
     def _parameter_vector(self) -> FloatArray:
@@ -255,7 +260,7 @@ class CraneDynamics:
     def solids(self, q: FloatArray, u: FloatArray) -> Solids:
         """Every body's outline posed in ``world`` at (q, u) (``crane_sim.model.bodies``)."""
         if self._poser is None:
-            self._poser = SolidPoser(self.outlines, self.p)
+            self._poser = SolidPoser(self.outlines, self.p, self.period_integrator().solids_c)
         return self._poser(q, u)
 
     def static_equilibrium(
@@ -263,10 +268,14 @@ class CraneDynamics:
     ) -> FloatArray:
         """q with F(q, 0, u, 0, 0) = 0 by Newton's method (damped on divergence)."""
         q: FloatArray = np.zeros(N_Q) if q0 is None else np.array(q0, float)
-        fn = self.functions["static"]
+        compiled = self.period_integrator().static_c
         for _ in range(max_iter):
-            F, J = fn(q, u, self.p)
-            F, J = F.full().reshape(-1), J.full()
+            if compiled is not None:
+                F, J = compiled(q, u, self.p)
+                F = F.reshape(-1)
+            else:
+                F, J = self.functions["static"](q, u, self.p)
+                F, J = F.full().reshape(-1), J.full()
             dq = np.linalg.solve(J, -F)
             # limit the step: angles are small, vertical displacement is decimetres at most
             scale = max(1.0, np.max(np.abs(dq)) / 0.05)
@@ -293,9 +302,7 @@ class CraneDynamics:
         if self._dopri is None:
             self._dopri = _integrator_cache.get(self.h_g)
             if self._dopri is None:
-                self._dopri = _integrator_cache[self.h_g] = PeriodIntegrator(
-                    self.functions, self.h_g
-                )
+                self._dopri = _integrator_cache[self.h_g] = PeriodIntegrator(self.h_g)
         return self._dopri
 
     def _outputs_raw(

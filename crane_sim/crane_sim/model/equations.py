@@ -312,6 +312,10 @@ def _euler_roll_pitch(rot: ca.SX) -> tuple[ca.SX, ca.SX]:
     return ca.atan2(rot[2, 1], rot[2, 2]), ca.asin(-rot[2, 0])
 
 
+STATIC_NAME = "static_forces"
+"""the CasADi (and generated C) name of ``build()["static"]`` (``static`` is a C keyword)."""
+
+
 @functools.lru_cache(maxsize=1)
 def build() -> dict[str, ca.Function]:
     """Build the CasADi functions (about a second; cached for the process).
@@ -440,7 +444,7 @@ def build() -> dict[str, ca.Function]:
     zero_u = ca.DM.zeros(N_U)
     f_static = ca.substitute(force, ca.vertcat(qd, ud, udd), ca.vertcat(zero_q, zero_u, zero_u))
     funcs["static"] = ca.Function(
-        "static",
+        STATIC_NAME,
         [q, u, sym.p],
         [f_static, ca.jacobian(f_static, q)],
         ["q", "u", "p"],

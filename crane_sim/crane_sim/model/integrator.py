@@ -2,13 +2,21 @@
 
 The step is one CasADi function of the model's ``accel``; with a C compiler the whole
 period loop (``period_loop.c``, shipped beside this module) is compiled together with the
-CasADi-generated code and called through ctypes: one call per period.
+CasADi-generated code and called through ctypes: one call per period. The same library holds
+the model's outputs, its static forces (equilibrium) and the solids' poses, so that a run
+evaluates nothing in CasADi's virtual machine.
+
+The library is cached on disk under a key of the model's sources (this module,
+``equations.py``, ``bodies.py``, ``period_loop.c``), the CasADi version and h_g: a run whose
+library is cached neither builds the symbolic model nor generates code (about 0.3 s saved);
+a change to any of those sources makes a new key, so a stale library is never loaded.
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
+import json
 import math
 import os
 import shutil
@@ -25,6 +33,10 @@ from numpy.typing import NDArray
 
 from crane_sim.model import equations as model
 from crane_sim.model.arrays import ArrayLike, FloatArray
+
+_HERE = Path(__file__).parent
+_MODEL_SOURCES = ("equations.py", "integrator.py", "bodies.py", "period_loop.c")
+"""the files whose text (with the CasADi version and h_g) determines the compiled library."""
 
 N_Q = model.N_Q
 N_CHANNELS = 40
@@ -103,17 +115,25 @@ class PeriodIntegrator:
     CasADi's virtual machine.
     """
 
-    def __init__(self, functions: dict[str, ca.Function], h_g: float) -> None:
-        self.step = _build_dopri(functions["accel"], h_g)
-        self.rhs = _build_rhs(functions["accel"], h_g)
+    def __init__(self, h_g: float) -> None:
+        self.h_g = h_g
         self.outputs_c: _CFunction | None = None
+        """the model's ``outputs`` compiled (None without the library)."""
+        self.static_c: _CFunction | None = None
+        """the model's ``static`` (F and dF/dq at rest) compiled."""
+        self.solids_c: _CFunction | None = None
+        """``bodies.solids_function`` compiled."""
+        self._step: ca.Function | None = None
+        self._rhs: ca.Function | None = None
+        self._library_path: str | None = None
         self._period_c: Callable[..., int] | None = None
-        library = _compiled([self.step, self.rhs, functions["outputs"]], _PERIOD_DRIVER_C)
+        library = _model_library(h_g)
         if library is not None:
-            path, handle = library
-            self.step = ca.external(self.step.name(), path)
-            self.rhs = ca.external(self.rhs.name(), path)
-            self.outputs_c = _CFunction(handle, functions["outputs"])
+            path, handle, signatures = library
+            self._library_path = path
+            self.outputs_c = _CFunction(handle, signatures["outputs"])
+            self.static_c = _CFunction(handle, signatures[_STATIC_NAME])
+            self.solids_c = _CFunction(handle, signatures["solids"])
             period_c = handle.crane_dopri_period
             period_c.restype = ctypes.c_int
             period_c.argtypes = [ctypes.c_void_p] * 7
@@ -132,6 +152,26 @@ class PeriodIntegrator:
                 b[k].ctypes.data
                 for k in ("x0", "ends", "settings", "p", "x_out", "step_size", "counts")
             ]
+
+    @property
+    def step(self) -> ca.Function:
+        """``dopri_step`` (compiled when the library is; built on first use)."""
+        if self._step is None:
+            if self._library_path is not None:
+                self._step = ca.external("dopri_step", self._library_path)
+            else:
+                self._step = _build_dopri(model.build()["accel"], self.h_g)
+        return self._step
+
+    @property
+    def rhs(self) -> ca.Function:
+        """``dopri_rhs`` (compiled when the library is; built on first use)."""
+        if self._rhs is None:
+            if self._library_path is not None:
+                self._rhs = ca.external("dopri_rhs", self._library_path)
+            else:
+                self._rhs = _build_rhs(model.build()["accel"], self.h_g)
+        return self._rhs
 
     @property
     def compiled(self) -> bool:
@@ -225,33 +265,75 @@ class PeriodIntegrator:
         return PeriodResult(None, step_size, accepted, rejected, nfev)
 
 
+@dataclass(frozen=True)
+class Signature:
+    """What calling a CasADi-generated C function needs to know of it (stored beside the
+    cached library as JSON, so that no CasADi function has to be built to call it)."""
+
+    name: str
+    in_shapes: list[tuple[int, int]]
+    """(rows, cols) of every input (all dense)."""
+    out_shapes: list[tuple[int, int]]
+    out_sparsity: list[tuple[list[int], list[int]] | None]
+    """(colind, row) of a sparse output (compressed columns), None for a dense one."""
+    sz_arg: int
+    sz_res: int
+    sz_iw: int
+    sz_w: int
+
+    @classmethod
+    def of(cls, function: ca.Function) -> Signature:
+        name = function.name()
+        for i in range(function.n_in()):
+            if not function.sparsity_in(i).is_dense():
+                raise RuntimeError(f"{name}: input {i} is not dense")
+        sparsity = [function.sparsity_out(i) for i in range(function.n_out())]
+        return cls(
+            name,
+            [tuple(function.size_in(i)) for i in range(function.n_in())],  # type: ignore[misc]
+            [(sp.size1(), sp.size2()) for sp in sparsity],
+            [None if sp.is_dense() else (list(sp.colind()), list(sp.row())) for sp in sparsity],
+            function.sz_arg(),
+            function.sz_res(),
+            function.sz_iw(),
+            function.sz_w(),
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        return self.__dict__.copy()
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Signature:
+        return cls(
+            data["name"],
+            [(int(r), int(c)) for r, c in data["in_shapes"]],
+            [(int(r), int(c)) for r, c in data["out_shapes"]],
+            [None if sp is None else (list(sp[0]), list(sp[1])) for sp in data["out_sparsity"]],
+            *(int(data[k]) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")),
+        )
+
+
 class _CFunction:
     """A CasADi-generated C function called through ctypes with preallocated buffers;
     much less call overhead than ``ca.external``. Returns dense (rows, cols) arrays."""
 
-    def __init__(self, handle: ctypes.CDLL, function: ca.Function) -> None:
-        name = function.name()
-        self._fn = handle[name]
+    def __init__(self, handle: ctypes.CDLL, signature: Signature | ca.Function) -> None:
+        sig = signature if isinstance(signature, Signature) else Signature.of(signature)
+        self._fn = handle[sig.name]
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
-        for i in range(function.n_in()):
-            if not function.sparsity_in(i).is_dense():
-                raise RuntimeError(f"{name}: input {i} is not dense")
-        self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
-        self._in = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self._sparsity_out = [function.sparsity_out(i) for i in range(function.n_out())]
-        self._out = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        self._out_shapes = [
-            (sp.size2(), sp.size1()) if sp.is_dense() else None for sp in self._sparsity_out
+        self._in_shapes = sig.in_shapes
+        self._in = [np.zeros(rows * cols) for rows, cols in sig.in_shapes]
+        self._out_shapes = sig.out_shapes
+        self._sparsity = sig.out_sparsity
+        self._out = [
+            np.zeros(len(sp[1]) if sp is not None else rows * cols)
+            for (rows, cols), sp in zip(sig.out_shapes, sig.out_sparsity)
         ]
-        self._arg = (ctypes.c_void_p * max(1, function.sz_arg()))(
-            *[a.ctypes.data for a in self._in]
-        )
-        self._res = (ctypes.c_void_p * max(1, function.sz_res()))(
-            *[r.ctypes.data for r in self._out]
-        )
-        self._iw = np.zeros(max(1, function.sz_iw()), np.int64)
-        self._w = np.zeros(max(1, function.sz_w()))
+        self._arg = (ctypes.c_void_p * max(1, sig.sz_arg))(*[a.ctypes.data for a in self._in])
+        self._res = (ctypes.c_void_p * max(1, sig.sz_res))(*[r.ctypes.data for r in self._out])
+        self._iw = np.zeros(max(1, sig.sz_iw), np.int64)
+        self._w = np.zeros(max(1, sig.sz_w))
         self._work = (self._iw.ctypes.data, self._w.ctypes.data)
 
     def __call__(self, *inputs: ArrayLike) -> list[FloatArray]:
@@ -261,19 +343,94 @@ class _CFunction:
         if self._fn(self._arg, self._res, *self._work, 0):
             raise RuntimeError("compiled function failed")
         return [
-            nz.reshape(shape).T.copy() if shape is not None else ca.DM(sp, nz).full()
-            for sp, shape, nz in zip(self._sparsity_out, self._out_shapes, self._out)
+            nz.reshape(cols, rows).T.copy() if sp is None else _dense(rows, cols, sp, nz)
+            for (rows, cols), sp, nz in zip(self._out_shapes, self._sparsity, self._out)
         ]
 
 
-def _compiled(functions: list[ca.Function], extra_c: str = "") -> tuple[str, ctypes.CDLL] | None:
-    """The functions (plus ``extra_c``) as one compiled C library (gcc, -O2), cached on disk
-    by the code's hash; returns (path, ctypes handle).
+def _dense(
+    rows: int, cols: int, sparsity: tuple[list[int], list[int]], nonzeros: FloatArray
+) -> FloatArray:
+    """A compressed-column sparse matrix as a dense (rows, cols) array (= ``DM.full()``)."""
+    colind, row = sparsity
+    out: FloatArray = np.zeros((rows, cols))
+    for j in range(cols):
+        for k in range(colind[j], colind[j + 1]):
+            out[row[k], j] = nonzeros[k]
+    return out
+
+
+_STATIC_NAME = model.STATIC_NAME
+
+
+def _cache_dir() -> Path:
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+
+
+def model_key(h_g: float) -> str:
+    """The cache key of the compiled model: its sources, the CasADi version and h_g."""
+    digest = hashlib.sha256()
+    for name in _MODEL_SOURCES:
+        digest.update((_HERE / name).read_bytes())
+    version: str = ca.__version__  # type: ignore[attr-defined]  # not in the stubs
+    digest.update(f"casadi {version} h_g {float(h_g).hex()}".encode())
+    return digest.hexdigest()[:16]
+
+
+def _model_library(h_g: float) -> tuple[str, ctypes.CDLL, dict[str, Signature]] | None:
+    """The compiled model of h_g (period loop, step, rhs, outputs, static forces, solids):
+    loaded from the cache when its key is there, else built, generated, compiled and cached.
+    None when code generation is disabled or no C compiler works."""
+    if os.environ.get(CODEGEN_ENV, "1") == "0":
+        return None
+    key = model_key(h_g)
+    cache = _cache_dir()
+    library, index = cache / f"crane_model_{key}.so", cache / f"crane_model_{key}.json"
+    if library.exists() and index.exists():
+        try:
+            signatures = {
+                name: Signature.from_json(data)
+                for name, data in json.loads(index.read_text(encoding="utf-8")).items()
+            }
+            return str(library), ctypes.CDLL(str(library)), signatures
+        except (OSError, ValueError, KeyError, TypeError):
+            pass  # a damaged entry: build it again
+    from crane_sim.model.bodies import solids_function  # bodies imports this module's peers
+
+    functions = model.build()
+    accel = functions["accel"]
+    parts = [
+        _build_dopri(accel, h_g),
+        _build_rhs(accel, h_g),
+        functions["outputs"],
+        functions["static"],
+        solids_function(),
+    ]
+    compiled = _compiled(parts, _PERIOD_DRIVER_C, library)
+    if compiled is None:
+        return None
+    signatures = {
+        name: Signature.of(function)
+        for name, function in zip(("dopri_step", "dopri_rhs", "outputs", _STATIC_NAME, "solids"), parts)
+    }
+    partial = index.with_name(f".{index.name}.{os.getpid()}")
+    partial.write_text(
+        json.dumps({k: v.to_json() for k, v in signatures.items()}), encoding="utf-8"
+    )
+    partial.replace(index)
+    return compiled[0], compiled[1], signatures
+
+
+def _compiled(
+    functions: list[ca.Function], extra_c: str, library: Path
+) -> tuple[str, ctypes.CDLL] | None:
+    """The functions (plus ``extra_c``) generated as one C file and compiled (gcc, -O2) to
+    ``library``; returns (path, ctypes handle).
 
     About 5x faster than CasADi's virtual machine. Returns None (caller falls back
-    to the virtual machine) when disabled, or when no C compiler works.
+    to the virtual machine) when no C compiler works.
     """
-    if os.environ.get(CODEGEN_ENV, "1") == "0" or shutil.which("gcc") is None:
+    if shutil.which("gcc") is None:
         return None
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -283,21 +440,15 @@ def _compiled(functions: list[ca.Function], extra_c: str = "") -> tuple[str, cty
             gen.generate(tmp + os.sep)
             source = Path(tmp, "crane_dopri.c")
             source.write_text(source.read_text() + extra_c)
-            code = source.read_bytes()
-            version: str = ca.__version__  # type: ignore[attr-defined]  # not in the stubs
-            digest = hashlib.sha256(code + version.encode()).hexdigest()[:16]
-            cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
-            cache.mkdir(parents=True, exist_ok=True)
-            library = cache / f"crane_period_{digest}.so"
-            if not library.exists():
-                partial = Path(tmp, library.name)
-                subprocess.run(
-                    ["gcc", "-shared", "-fPIC", "-O2", str(source), "-o", str(partial), "-lm"],
-                    check=True,
-                    capture_output=True,
-                    timeout=300,
-                )
-                shutil.move(str(partial), library)  # atomic enough: same name, same content
+            library.parent.mkdir(parents=True, exist_ok=True)
+            partial = Path(tmp, library.name)
+            subprocess.run(
+                ["gcc", "-shared", "-fPIC", "-O2", str(source), "-o", str(partial), "-lm"],
+                check=True,
+                capture_output=True,
+                timeout=300,
+            )
+            shutil.move(str(partial), library)  # atomic enough: same name, same content
         return str(library), ctypes.CDLL(str(library))
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return None
