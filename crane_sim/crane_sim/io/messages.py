@@ -17,7 +17,7 @@ import numpy as np
 from rosbags.interfaces import Nodetype
 
 from crane_leveling.stamps import ns_from_seconds, sec_nanosec, seconds_of_ns
-from crane_sim.io.msgtypes import typestore
+from crane_sim.io.msgtypes import writer_typestore as typestore
 
 if TYPE_CHECKING:
     from crane_sim.model.plant import CraneState

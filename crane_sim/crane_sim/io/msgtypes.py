@@ -8,11 +8,16 @@ AMENT_PREFIX_PATH), else from the source tree, so bags can be read without rclpy
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
 
 PACKAGE = "crane_msgs"
 MESSAGE_NAMES = (
@@ -68,3 +73,111 @@ def typestore_for_definition(msgtype: str, definition: str):
     types.update(recorded)
     store.register(types)
     return store
+
+
+@lru_cache(maxsize=1)
+def writer_typestore() -> Typestore:
+    """A typestore with only the contract's message types and what they contain (22 types):
+    what writing a bag needs (CDR, message definitions, type hashes), with the same field
+    definitions as :func:`typestore`. The Kilted store costs a run about 0.1 s to import, so
+    these definitions are cached on disk (``crane_sim/msgtypes_<key>.json`` in the user's cache
+    directory) under a key of our .msg files and the installed rosbags type stores."""
+    key = _writer_key()
+    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+    path = cache / f"msgtypes_{key}.json"
+    fielddefs: dict[str, Any] | None = None
+    try:
+        fielddefs = {
+            name: _fielddef_from_json(value)
+            for name, value in json.loads(path.read_text(encoding="utf-8")).items()
+        }
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        fielddefs = None
+    if fielddefs is None:
+        fielddefs = contract_fielddefs(typestore())
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+            partial = path.with_name(f".{path.name}.{os.getpid()}")
+            partial.write_text(
+                json.dumps({k: _fielddef_to_json(v) for k, v in fielddefs.items()}),
+                encoding="utf-8",
+            )
+            partial.replace(path)
+        except OSError:
+            pass  # no cache: the next run builds them again
+    store = Typestore()
+    store.register(fielddefs)
+    return store
+
+
+def contract_fielddefs(store: Typestore) -> dict[str, Any]:
+    """The field definitions of the contract's message types and of every type they use."""
+    from crane_sim.io.topics import BY_NAME
+
+    found: dict[str, Any] = {}
+
+    def visit(desc: Any) -> None:
+        kind, spec = desc
+        if kind == Nodetype.NAME:
+            add(spec)
+        elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            visit(spec[0])
+
+    def add(name: str) -> None:
+        if name not in found:
+            found[name] = store.fielddefs[name]
+            for _field, desc in found[name][1]:
+                visit(desc)
+
+    for spec in sorted(BY_NAME.values(), key=lambda s: s.msgtype):
+        add(spec.msgtype)
+    return found
+
+
+def _writer_key() -> str:
+    """Our .msg texts, the contract's types and the installed rosbags type stores (file
+    names, sizes and modification times: a rosbags upgrade makes a new key)."""
+    from crane_sim.io.topics import BY_NAME
+
+    digest = hashlib.sha256()
+    for name in MESSAGE_NAMES:
+        digest.update(msg_definition(name).encode())
+    digest.update(" ".join(sorted({s.msgtype for s in BY_NAME.values()})).encode())
+    import rosbags.typesys
+
+    stores = Path(rosbags.typesys.__file__).parent / "stores"
+    for entry in sorted(os.scandir(stores), key=lambda e: e.name):
+        stat = entry.stat()
+        digest.update(f"{entry.name} {stat.st_size} {stat.st_mtime_ns};".encode())
+    return digest.hexdigest()[:16]
+
+
+def _desc_to_json(desc: Any) -> list[Any]:
+    kind, spec = desc
+    if kind == Nodetype.NAME:
+        return [int(kind), spec]
+    if kind == Nodetype.BASE:
+        return [int(kind), list(spec)]
+    return [int(kind), [_desc_to_json(spec[0]), spec[1]]]
+
+
+def _desc_from_json(data: list[Any]) -> Any:
+    kind, spec = Nodetype(data[0]), data[1]
+    if kind == Nodetype.NAME:
+        return (kind, str(spec))
+    if kind == Nodetype.BASE:
+        return (kind, (str(spec[0]), int(spec[1])))
+    return (kind, (_desc_from_json(spec[0]), int(spec[1])))
+
+
+def _fielddef_to_json(fielddef: Any) -> list[Any]:
+    consts, fields = fielddef
+    return [[list(c) for c in consts], [[name, _desc_to_json(desc)] for name, desc in fields]]
+
+
+def _fielddef_from_json(data: list[Any]) -> Any:
+    consts, fields = data
+    return (
+        [(str(n), str(t), v) for n, t, v in consts],
+        [(str(name), _desc_from_json(desc)) for name, desc in fields],
+    )
