@@ -27,7 +27,12 @@ def _messages() -> list[tuple[str, str, int, bytes]]:
         sensors = type("S", (), {"roll": 1e-3 * k, "pitch": -2e-4 * k, "linkage_angle": 0.1})
         out.append((tp.CLOCK.name, tp.CLOCK.msgtype, stamp.nanoseconds, clock(stamp)))
         out.append(
-            (tp.INCLINOMETER.name, tp.INCLINOMETER.msgtype, stamp.nanoseconds, inclinometer(stamp, sensors))
+            (
+                tp.INCLINOMETER.name,
+                tp.INCLINOMETER.msgtype,
+                stamp.nanoseconds,
+                inclinometer(stamp, sensors),
+            )
         )
         if k % 3 == 0:
             out.append(
@@ -95,25 +100,33 @@ def test_yaml_equals_ruamel_safe_dump():
         {"topics": [{"name": "/crane/state", "hash": long}, {"x": [long, "b" * 90]}]},
         [{"depth": 5, "history": "keep_last", "deadline": {"sec": 9223372036}}],
         {"with space": "a b " + "c" * 80, "quoted": "yes", "num": "1.5", "colon": "a: b"},
-        {"k" * 30: "v" * n for n in range(40, 60)},
+        {f"k{n:02d}" + "k" * 28: "v" * n for n in range(40, 60)},
     ]
     for data in cases:
         assert _yaml(data) == ruamel(data)
 
 
-def test_writer_typestore_equals_the_kilted_store(tmp_path, monkeypatch):
+def test_contract_types_equal_the_kilted_store(tmp_path, monkeypatch):
     full = msgtypes.typestore()
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    for _attempt in ("built and cached", "loaded from the cache"):
+
+    def check() -> None:
+        msgtypes.contract_types.cache_clear()
         msgtypes.writer_typestore.cache_clear()
-        store = msgtypes.writer_typestore()
-        assert store.fielddefs == msgtypes.contract_fielddefs(full)
+        types = msgtypes.contract_types()
+        assert types.fielddefs == msgtypes.contract_fielddefs(full)
         for spec in tp.BY_NAME.values():
-            assert store.generate_msgdef(spec.msgtype) == full.generate_msgdef(spec.msgtype)
-            assert store.hash_rihs01(spec.msgtype) == full.hash_rihs01(spec.msgtype)
+            msgdef, rihs01 = types.definitions[spec.msgtype]
+            assert msgdef == full.generate_msgdef(spec.msgtype, ros_version=2)[0]
+            assert rihs01 == full.hash_rihs01(spec.msgtype)
+        store = msgtypes.writer_typestore()
+        assert store.hash_rihs01(tp.STATE.msgtype) == full.hash_rihs01(tp.STATE.msgtype)
+
+    check()  # built and cached
     (cached,) = (tmp_path / "crane_sim").glob("msgtypes_*.json")
-    assert "crane_msgs/msg/CraneState" in json.loads(cached.read_text())
+    assert "crane_msgs/msg/CraneState" in json.loads(cached.read_text())["fielddefs"]
+    check()  # loaded from the cache
     cached.write_text("{broken")  # a damaged cache is rebuilt, not trusted
-    msgtypes.writer_typestore.cache_clear()
-    assert msgtypes.writer_typestore().fielddefs == msgtypes.contract_fielddefs(full)
+    check()
+    msgtypes.contract_types.cache_clear()
     msgtypes.writer_typestore.cache_clear()

@@ -16,7 +16,6 @@ from scipy.optimize import brentq
 
 from crane_sim.io.scenario import load_scenario, load_vehicle
 from crane_sim.io.schema import ConfigError
-from crane_sim.model.contact import brentq as own_brentq
 from crane_sim.model.contact import (
     KALKER_POISSON,
     PURE_ROLLING,
@@ -29,6 +28,7 @@ from crane_sim.model.contact import (
     kalker_coefficients,
     shen_hedrick_elkins,
 )
+from crane_sim.model.contact import brentq as own_brentq
 from crane_sim.model.lateral import LateralContactModel
 from crane_sim.model.parameters import InitialConditions, LoadCase, RigidBody
 from crane_sim.model.track import Segment, Track
@@ -168,9 +168,9 @@ def test_elliptic_integrals_and_root_finder_equal_scipy():
         small, large = sorted((0.5 / wheel, 0.5 / rail))
         e_star = 2.1e11 / (2 * (1 - KALKER_POISSON**2))
 
-        def residual(e: float) -> float:
+        def residual(e: float, ratio: float = large / small) -> float:
             k, ee = scipy_k(e * e), scipy_e(e * e)
-            return float((ee / (1 - e * e) - k) / (k - ee) - large / small)
+            return float((ee / (1 - e * e) - k) / (k - ee) - ratio)
 
         e = brentq(residual, 1e-6, 1 - 1e-12, xtol=1e-14)
         k, ee = scipy_k(e * e), scipy_e(e * e)

@@ -31,7 +31,12 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from crane_sim.io.msgtypes import typestore, typestore_for_definition, writer_typestore
+from crane_sim.io.msgtypes import (
+    contract_types,
+    typestore,
+    typestore_for_definition,
+    writer_typestore,
+)
 from crane_sim.io.topics import BY_NAME, TopicSpec
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -152,18 +157,19 @@ class BagWriter:
         spec = BY_NAME.get(topic)
         if qos is None and spec is not None and spec.msgtype == msgtype:
             qos = offered_qos(spec)
-        store = writer_typestore()
-        if msgtype not in store.fielddefs:
-            store = typestore()
-        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-        rihs01 = store.hash_rihs01(msgtype)
+        known = contract_types().definitions.get(msgtype)
+        if known is not None:
+            msgdef, rihs01 = known
+        else:  # not a contract type (a recorder may record others): the full store
+            msgdef, rihs01 = (
+                typestore().generate_msgdef(msgtype, ros_version=2)[0],
+                typestore().hash_rihs01(msgtype),
+            )
         profiles = [qos] if qos else []
         channel_id = len(self._topics) + 1
         if msgtype not in self._schemas:
             self._schemas[msgtype] = schema_id = len(self._schemas) + 1
-            record = _record(
-                0x03, _u16(schema_id) + _str(msgtype) + _str("ros2msg") + _str(msgdef)
-            )
+            record = _record(0x03, _u16(schema_id) + _str(msgtype) + _str("ros2msg") + _str(msgdef))
             self._schema_records.append(record)
             self._chunk.bio.write(record)
         metadata = _str("offered_qos_profiles") + _str(_qos_yaml(profiles))
@@ -353,7 +359,9 @@ class BagWriter:
         out.write(
             _record(
                 0x0E,
-                b"\x0d" + _u64(metadata_index_start) + _u64(statistics_start - metadata_index_start),
+                b"\x0d"
+                + _u64(metadata_index_start)
+                + _u64(statistics_start - metadata_index_start),
             )
         )
         out.write(

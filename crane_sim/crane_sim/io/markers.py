@@ -190,8 +190,7 @@ class MarkerEncoder:
     """/crane/markers as CDR bytes for one layout of solids (names and shapes)."""
 
     def __init__(self, names: tuple[str, ...], shapes: tuple[str, ...]):
-        from crane_sim.io.bag import serialize
-        from crane_sim.io.messages import to_rosbags
+        from crane_sim.io.messages import encode
 
         self.names = names
         markers = []
@@ -212,7 +211,7 @@ class MarkerEncoder:
                 )
             )
             counts[namespace] = counts.get(namespace, 0) + 1
-        template = serialize(to_rosbags(MARKER_ARRAY, {"markers": markers}), MARKER_ARRAY)
+        template = encode(MARKER_ARRAY, {"markers": markers})
         self.template = bytes(template)
         self.pose_offsets = []
         for i in range(len(names)):

@@ -1,7 +1,8 @@
 """Plant and controller outputs -> message field values, in one place (ROS-free).
 
-Builders return nested dicts of plain values; :func:`to_rosbags` turns them into rosbags
-message objects (offline mode, CDR through the rosbags typestore) and
+Builders return nested dicts of plain values; :func:`encode` turns them into CDR bytes
+(offline mode, ``io.cdr``: what rosbags serializes), :func:`to_rosbags` into rosbags message
+objects and
 ``crane_sim.rosutil.fill_rclpy`` into rclpy messages (nodes). Both therefore carry the same
 fields, stamps and frames. Stamps are integer nanoseconds (:class:`Stamp`) so that lockstep
 matching of ``sample_stamp`` is exact.
@@ -17,6 +18,7 @@ import numpy as np
 from rosbags.interfaces import Nodetype
 
 from crane_leveling.stamps import ns_from_seconds, sec_nanosec, seconds_of_ns
+from crane_sim.io.msgtypes import contract_types
 from crane_sim.io.msgtypes import writer_typestore as typestore
 
 if TYPE_CHECKING:
@@ -221,12 +223,19 @@ def _nan_to_zero(value) -> float:
 
 
 def encode(msgtype: str, fields: dict | bytes) -> bytes:
-    """CDR bytes of a message given as fields, or as bytes already (``io.markers``)."""
+    """CDR bytes of a message given as fields, or as bytes already (``io.markers``): what
+    rosbags serializes for ``to_rosbags(msgtype, fields)``, without the objects
+    (``io.cdr``)."""
     if isinstance(fields, bytes):
         return fields
-    from crane_sim.io.bag import serialize
+    return _encoder().encode(msgtype, fields)
 
-    return serialize(to_rosbags(msgtype, fields), msgtype)
+
+@functools.cache
+def _encoder():
+    from crane_sim.io.cdr import CdrEncoder
+
+    return CdrEncoder(contract_types().fielddefs)
 
 
 def to_rosbags(msgtype: str, fields: dict):
@@ -255,7 +264,7 @@ def _fielddefs(msgtype: str) -> dict[str, str | None]:
     """{field: its message type if it is a nested message, else None} from the typestore."""
     cache = _FIELDDEFS.get(msgtype)
     if cache is None:
-        _consts, fields = typestore().fielddefs[msgtype]
+        _consts, fields = contract_types().fielddefs[msgtype]
         cache = {name: desc[1] if desc[0] == Nodetype.NAME else None for name, desc in fields}
         _FIELDDEFS[msgtype] = cache
     return cache
@@ -268,7 +277,7 @@ _FIELDDEFS: dict[str, dict[str, str | None]] = {}
 def _element_type(msgtype: str, field: str) -> str | None:
     """The message type of the elements of a sequence field (e.g. MarkerArray.markers), or
     None when the field is not a sequence of messages."""
-    _consts, fields = typestore().fielddefs[msgtype]
+    _consts, fields = contract_types().fielddefs[msgtype]
     ((kind, spec),) = [desc for name, desc in fields if name == field]
     if kind not in (Nodetype.SEQUENCE, Nodetype.ARRAY):
         return None

@@ -11,13 +11,15 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rosbags.interfaces import Nodetype
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-from rosbags.typesys.store import Typestore
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rosbags.typesys.store import Typestore
 
 PACKAGE = "crane_msgs"
 MESSAGE_NAMES = (
@@ -48,6 +50,8 @@ def msg_definition(name: str) -> str:
 @lru_cache(maxsize=1)
 def typestore():
     """A Kilted rosbags typestore with the crane_msgs types added."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
     store = get_typestore(Stores.ROS2_KILTED)
     types = {}
     for name in MESSAGE_NAMES:
@@ -61,6 +65,8 @@ def typestore_for_definition(msgtype: str, definition: str):
     """A typestore whose ``msgtype`` is the one a bag recorded (``definition``: the bag's
     ros2msg text, dependencies after '=====' lines), so that bags written before a message
     gained fields stay readable. Our own store when the definition is ours."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
     ours = typestore()
     main = definition.split("\n====")[0]
     recorded = get_types_from_msg(main, msgtype)
@@ -75,38 +81,76 @@ def typestore_for_definition(msgtype: str, definition: str):
     return store
 
 
+@dataclass(frozen=True)
+class ContractTypes:
+    """What writing a bag needs of the contract's message types and the types they use
+    (22 types): field definitions (rosbags' form: CDR layout), and per contract type its
+    ros2msg definition with dependencies and its RIHS01 hash (the bag's schema and type hash),
+    all as the Kilted store with our types gives them."""
+
+    fielddefs: dict[str, Any]
+    definitions: dict[str, tuple[str, str]]
+    """{msgtype: (ros2msg text, RIHS01 hash)} of every contract topic's type."""
+
+
 @lru_cache(maxsize=1)
-def writer_typestore() -> Typestore:
-    """A typestore with only the contract's message types and what they contain (22 types):
-    what writing a bag needs (CDR, message definitions, type hashes), with the same field
-    definitions as :func:`typestore`. The Kilted store costs a run about 0.1 s to import, so
-    these definitions are cached on disk (``crane_sim/msgtypes_<key>.json`` in the user's cache
-    directory) under a key of our .msg files and the installed rosbags type stores."""
+def contract_types() -> ContractTypes:
+    """:class:`ContractTypes`, from the user's cache directory
+    (``crane_sim/msgtypes_<key>.json``, key: our .msg files and the installed rosbags type
+    stores), else from the Kilted store (about 0.1 s to import, 0.1 s more to generate the
+    definitions) and cached."""
+    from crane_sim.io.topics import BY_NAME
+
     key = _writer_key()
     cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
     path = cache / f"msgtypes_{key}.json"
-    fielddefs: dict[str, Any] | None = None
     try:
-        fielddefs = {
-            name: _fielddef_from_json(value)
-            for name, value in json.loads(path.read_text(encoding="utf-8")).items()
-        }
+        data = json.loads(path.read_text(encoding="utf-8"))
+        types = ContractTypes(
+            {name: _fielddef_from_json(v) for name, v in data["fielddefs"].items()},
+            {name: (str(d), str(h)) for name, (d, h) in data["definitions"].items()},
+        )
+        if all(spec.msgtype in types.definitions for spec in BY_NAME.values()):
+            return types
     except (OSError, ValueError, KeyError, TypeError, IndexError):
-        fielddefs = None
-    if fielddefs is None:
-        fielddefs = contract_fielddefs(typestore())
-        try:
-            cache.mkdir(parents=True, exist_ok=True)
-            partial = path.with_name(f".{path.name}.{os.getpid()}")
-            partial.write_text(
-                json.dumps({k: _fielddef_to_json(v) for k, v in fielddefs.items()}),
-                encoding="utf-8",
+        pass  # missing or damaged: built again
+    full = typestore()
+    types = ContractTypes(
+        contract_fielddefs(full),
+        {
+            spec.msgtype: (
+                full.generate_msgdef(spec.msgtype, ros_version=2)[0],
+                full.hash_rihs01(spec.msgtype),
             )
-            partial.replace(path)
-        except OSError:
-            pass  # no cache: the next run builds them again
+            for spec in BY_NAME.values()
+        },
+    )
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f".{path.name}.{os.getpid()}")
+        partial.write_text(
+            json.dumps(
+                {
+                    "fielddefs": {k: _fielddef_to_json(v) for k, v in types.fielddefs.items()},
+                    "definitions": types.definitions,
+                }
+            ),
+            encoding="utf-8",
+        )
+        partial.replace(path)
+    except OSError:
+        pass  # no cache: the next run builds them again
+    return types
+
+
+@lru_cache(maxsize=1)
+def writer_typestore() -> Typestore:
+    """A rosbags typestore of the :class:`ContractTypes` only (registered in about 10 ms,
+    against about 0.1 s for the Kilted store), for rosbags message objects of our types."""
+    from rosbags.typesys.store import Typestore
+
     store = Typestore()
-    store.register(fielddefs)
+    store.register(contract_types().fielddefs)
     return store
 
 
@@ -143,9 +187,11 @@ def _writer_key() -> str:
     for name in MESSAGE_NAMES:
         digest.update(msg_definition(name).encode())
     digest.update(" ".join(sorted({s.msgtype for s in BY_NAME.values()})).encode())
-    import rosbags.typesys
+    import importlib.util
 
-    stores = Path(rosbags.typesys.__file__).parent / "stores"
+    spec = importlib.util.find_spec("rosbags")  # its folder, without importing rosbags.typesys
+    assert spec is not None and spec.submodule_search_locations is not None
+    stores = Path(list(spec.submodule_search_locations)[0]) / "typesys" / "stores"
     for entry in sorted(os.scandir(stores), key=lambda e: e.name):
         stat = entry.stat()
         digest.update(f"{entry.name} {stat.st_size} {stat.st_mtime_ns};".encode())

@@ -337,8 +337,10 @@ def brentq(
         raise ValueError("brentq: f(a) and f(b) must have different signs")
     x_blk = f_blk = s_pre = s_cur = 0.0
     for _ in range(maxiter):
-        if f_pre != 0.0 and f_cur != 0.0 and (
-            math.copysign(1.0, f_pre) != math.copysign(1.0, f_cur)
+        if (
+            f_pre != 0.0
+            and f_cur != 0.0
+            and (math.copysign(1.0, f_pre) != math.copysign(1.0, f_cur))
         ):
             x_blk, f_blk = x_pre, f_pre
             s_pre = s_cur = x_cur - x_pre

@@ -411,7 +411,9 @@ def _model_library(h_g: float) -> tuple[str, ctypes.CDLL, dict[str, Signature]] 
         return None
     signatures = {
         name: Signature.of(function)
-        for name, function in zip(("dopri_step", "dopri_rhs", "outputs", _STATIC_NAME, "solids"), parts)
+        for name, function in zip(
+            ("dopri_step", "dopri_rhs", "outputs", _STATIC_NAME, "solids"), parts
+        )
     }
     partial = index.with_name(f".{index.name}.{os.getpid()}")
     partial.write_text(

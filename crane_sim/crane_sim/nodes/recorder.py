@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from crane_sim.io.bag import BagError, BagWriter, offered_qos
-from crane_sim.io.msgtypes import typestore, writer_typestore
+from crane_sim.io.msgtypes import contract_types, typestore
 from crane_sim.io.topics import ALL_TOPICS, BY_NAME, BY_RELATIVE_NAME, DEFAULT_NAMESPACE
 from crane_sim.nodes.ros import message_class, qos_for
 
@@ -78,10 +78,8 @@ class Recorder(Node):
             return
         try:
             cls = message_class(msgtype)
-            known = writer_typestore()  # the contract's types (the full store only for others)
-            (known if msgtype in known.fielddefs else typestore()).generate_msgdef(
-                msgtype, ros_version=2
-            )
+            if msgtype not in contract_types().definitions:  # the full store for others
+                typestore().generate_msgdef(msgtype, ros_version=2)
         except Exception as exc:  # a type we cannot describe in the bag: skip, say so
             self.get_logger().warning(f"not recording {topic} [{msgtype}]: {exc}")
             self.subscribed.add(topic)

@@ -162,7 +162,10 @@ class SensorChain:
         inc = models.inclinometer
         self.inclinometer = None if inc.model == "ideal" else InclinometerSensor(inc, ts)
         self.ideal_errors = inc.model == "ideal" and (inc.noise > 0 or inc.bias != 0)
-        self._ideal_rng = np.random.Generator(np.random.PCG64(inc.seed))
+        # only when used: numpy.random costs a run about 20 ms to import
+        self._ideal_rng = (
+            np.random.Generator(np.random.PCG64(inc.seed)) if self.ideal_errors else None
+        )
         self.linkage = (
             None if models.linkage == LinkageSensorModel() else LinkageSensor(models.linkage)
         )
@@ -185,6 +188,7 @@ class SensorChain:
             roll, pitch = self.inclinometer.measure(inertial)
         elif self.ideal_errors:
             inc = self.models.inclinometer
+            assert self._ideal_rng is not None
             if inc.noise > 0:
                 roll += inc.noise * float(self._ideal_rng.standard_normal())
                 pitch += inc.noise * float(self._ideal_rng.standard_normal())
