@@ -236,3 +236,33 @@ def test_from_scenario_matches_direct_construction(paper_left):
             b.curvature,
             b.superelevation,
         )
+
+
+def test_spline_equals_scipy_cubic_spline_bit_for_bit():
+    """model.spline (the trajectory's spline without importing scipy.interpolate) against
+    scipy's CubicSpline(not-a-knot): coefficients and values, on uniform grids as the
+    trajectory's, on random ones (row interchanges in the tridiagonal solve) and on the
+    paper scenario's own channels."""
+    from scipy.interpolate import CubicSpline
+
+    from crane_sim.model import spline
+
+    rng = np.random.default_rng(5)
+    cases = []
+    for n in (4, 5, 17, 400):
+        cases.append((0.37 + np.linspace(0.0, (n - 1) * 0.01, n), rng.normal(size=(n, 3))))
+        cases.append((np.sort(rng.uniform(0, 10, n)), rng.normal(size=(n, 7)) * 1e4))
+    traj = WheelsetTrajectory.from_scenario(
+        load_scenario(REPO / "config" / "scenarios" / "paper.yaml")
+    )
+    cases.append(
+        (traj._spline_x, traj.sample(traj._spline_x)["position"].reshape(len(traj._spline_x), -1))
+    )
+    for x, y in cases:
+        reference = CubicSpline(x, y, axis=0, bc_type="not-a-knot")
+        coefficients = spline.not_a_knot_coefficients(x, y)
+        np.testing.assert_array_equal(coefficients, reference.c)
+        at = np.concatenate([rng.uniform(x[0] - 0.1, x[-1] + 0.1, 50), x])
+        np.testing.assert_array_equal(spline.evaluate(coefficients, x, at), reference(at))
+    with pytest.raises(ValueError, match="n > 3"):
+        spline.not_a_knot_coefficients(np.arange(3.0), np.zeros((3, 1)))

@@ -37,8 +37,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
+from crane_sim.model import spline
 from crane_sim.model.arrays import ArrayLike, FloatArray
 from crane_sim.model.dop853 import solve_dop853
 from crane_sim.model.motion import DRIVING_WHEELSETS, N_WHEELSETS, WheelsetMotion
@@ -417,11 +417,13 @@ class WheelsetTrajectory:
             ],
             axis=1,
         )
-        spline = CubicSpline(times, channels, axis=0, bc_type="not-a-knot")
+        # scipy's CubicSpline(times, channels, bc_type="not-a-knot"), without scipy
+        coefficients = spline.not_a_knot_coefficients(times, channels)
         # (n_intervals, 4, m): powers 3, 2, 1, 0 of (t - t_i)
-        self._coeffs = np.ascontiguousarray(np.transpose(spline.c, (1, 0, 2)))
-        self._breaks = [float(v) for v in spline.x]
-        self._spline = spline
+        self._coeffs = np.ascontiguousarray(np.transpose(coefficients, (1, 0, 2)))
+        self._breaks = [float(v) for v in times]
+        self._spline_c = coefficients
+        self._spline_x = np.asarray(times, dtype=np.float64)
         self._t0 = float(times[0])
         self._chunk_index = k
 
@@ -576,7 +578,7 @@ class WheelsetTrajectory:
         lateral_displacement, contact_arc_length_difference (n, 8), arc_length (n,)."""
         values = np.atleast_1d(np.asarray(times, dtype=np.float64))
         self._require_one_chunk(values)
-        q: FloatArray = self._spline(values)
+        q: FloatArray = spline.evaluate(self._spline_c, self._spline_x, values)
         n = q.shape[0]
         return {
             "position": q[:, 0:24].reshape(n, 8, 3),
