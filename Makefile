@@ -48,6 +48,10 @@ build: | $(STAMP)
 	  --base-paths crane_msgs crane_sim crane_leveling --event-handlers console_direct- \
 	  --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$$(command -v python)" \
 	  > log/colcon-build.txt 2>&1 || { mkdir -p log; tail -40 log/colcon-build.txt; exit 1; }
+	@# bytecode now, as pip does on install: a run never compiles our modules, also where
+	@# PYTHONDONTWRITEBYTECODE keeps Python from caching them itself (about 0.2 s a run)
+	@$(ENV) python -m compileall -q build/crane_sim/crane_sim build/crane_leveling/crane_leveling \
+	  install/crane_msgs > log/compileall.txt 2>&1 || { tail -20 log/compileall.txt; exit 1; }
 	@echo "setup: workspace built (install/); 'source env.sh' for a shell with crane-sim and ROS 2"
 
 test: setup
