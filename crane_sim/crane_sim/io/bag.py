@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import re
 import shutil
+import struct
 from collections.abc import Iterable, Iterator
 from io import BytesIO
 from pathlib import Path
@@ -77,6 +78,7 @@ def offered_qos(spec: TopicSpec) -> Qos:
 LIBRARY = "crane_sim"
 """the MCAP header's library field of the bags we write."""
 _MCAP_MAGIC = b"\x89MCAP\x30\r\n"
+_MESSAGE = struct.Struct("<BQHIQQ")
 _ROSBAGS_CHUNK_LIMIT = 2**20
 """bytes after which rosbags' writer closes a chunk (ours closes earlier, ``chunk_bytes``)."""
 
@@ -197,28 +199,31 @@ class BagWriter:
                 raise BagError(f"{self.path}: topic {topic} has no known type; add_topic() first")
             self.add_topic(topic, spec.msgtype)
             channel_id = self._connections[topic]
+        if not isinstance(raw, bytes):
+            raw = bytes(raw)
         stamp = int(stamp_ns)
-        self._min_stamp = min(stamp, self._min_stamp)
-        self._max_stamp = max(stamp, self._max_stamp)
+        if stamp < self._min_stamp:
+            self._min_stamp = stamp
+        if stamp > self._max_stamp:
+            self._max_stamp = stamp
         self._counts_by_id[channel_id] += 1
         self.counts[topic] += 1
         chunk = self._chunk
-        chunk.start = min(stamp, chunk.start)
-        chunk.end = max(stamp, chunk.end)
-        chunk.index.setdefault(channel_id, []).append((stamp, chunk.bio.tell()))
-        data = bytes(raw)
-        chunk.bio.write(
-            b"\x05"
-            + _u64(22 + len(data))
-            + _u16(channel_id)
-            + _u32(0)
-            + _u64(stamp)
-            + _u64(stamp)
-            + data
-        )
+        if stamp < chunk.start:
+            chunk.start = stamp
+        if stamp > chunk.end:
+            chunk.end = stamp
+        bio = chunk.bio
+        entries = chunk.index.get(channel_id)
+        if entries is None:
+            entries = chunk.index[channel_id] = []
+        entries.append((stamp, bio.tell()))
+        # a Message record: op, length, channel, sequence 0, log and publish time, data
+        bio.write(_MESSAGE.pack(0x05, 22 + len(raw), channel_id, 0, stamp, stamp))
+        bio.write(raw)
         # rosbags closes chunks at 1 MiB; close them earlier and push them to the OS so a
         # killed recorder loses at most one small chunk.
-        size = chunk.bio.tell()
+        size = bio.tell()
         if size > _ROSBAGS_CHUNK_LIMIT:
             self._close_chunk()
         elif size >= self._chunk_bytes:

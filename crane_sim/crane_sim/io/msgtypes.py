@@ -190,8 +190,9 @@ def _writer_key() -> str:
     import importlib.util
 
     spec = importlib.util.find_spec("rosbags")  # its folder, without importing rosbags.typesys
-    assert spec is not None and spec.submodule_search_locations is not None
-    stores = Path(list(spec.submodule_search_locations)[0]) / "typesys" / "stores"
+    assert spec is not None
+    assert spec.submodule_search_locations is not None
+    stores = Path(next(iter(spec.submodule_search_locations))) / "typesys" / "stores"
     for entry in sorted(os.scandir(stores), key=lambda e: e.name):
         stat = entry.stat()
         digest.update(f"{entry.name} {stat.st_size} {stat.st_mtime_ns};".encode())

@@ -28,6 +28,21 @@ class ConfigError(ValueError):
         super().__init__(f"{self.file}: {key or '<top>'}: {rule}")
 
 
+_FAST_LOADER = getattr(yaml, "CSafeLoader", None)
+
+
+def _safe_load(text: str) -> Any:
+    """``yaml.safe_load``, parsed by LibYAML when PyYAML has it (about 10x faster; the same
+    constructors, so the same data); a document LibYAML rejects is parsed again by PyYAML's
+    own parser, so that the error and its line and column are PyYAML's as before."""
+    if _FAST_LOADER is not None:
+        try:
+            return yaml.load(text, Loader=_FAST_LOADER)
+        except yaml.YAMLError:
+            pass
+    return yaml.safe_load(text)
+
+
 def load_yaml_mapping(path: str | Path) -> dict:
     """Read a YAML file whose top level must be a mapping."""
     path = Path(path)
@@ -38,7 +53,7 @@ def load_yaml_mapping(path: str | Path) -> dict:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(path, "", f"cannot be read ({exc.__class__.__name__})") from None
     try:
-        data = yaml.safe_load(text)
+        data = _safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -271,11 +271,11 @@ class CraneDynamics:
         compiled = self.period_integrator().static_c
         for _ in range(max_iter):
             if compiled is not None:
-                F, J = compiled(q, u, self.p)
-                F = F.reshape(-1)
+                forces, J = compiled(q, u, self.p)
+                F = forces.reshape(-1)
             else:
-                F, J = self.functions["static"](q, u, self.p)
-                F, J = F.full().reshape(-1), J.full()
+                F_dm, J_dm = self.functions["static"](q, u, self.p)
+                F, J = F_dm.full().reshape(-1), J_dm.full()
             dq = np.linalg.solve(J, -F)
             # limit the step: angles are small, vertical displacement is decimetres at most
             scale = max(1.0, np.max(np.abs(dq)) / 0.05)

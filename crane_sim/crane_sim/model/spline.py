@@ -54,7 +54,8 @@ def _solve_tridiagonal(
         b[n - 2] = (b[n - 2] - du[n - 2] * b[n - 1]) / d[n - 2]
     for i in range(n - 3, -1, -1):
         b[i] = (b[i] - du[i] * b[i + 1] - du2[i] * b[i + 2]) / d[i]
-    return b
+    solution: FloatArray = b
+    return solution
 
 
 def not_a_knot_coefficients(x: FloatArray, y: FloatArray) -> FloatArray:
@@ -99,7 +100,7 @@ def evaluate(coefficients: FloatArray, breaks: FloatArray, at: FloatArray) -> Fl
     s = (at - breaks[index])[:, None]
     c = coefficients[:, index]  # (4, len(at), m)
     z = np.ones_like(s)
-    result = np.zeros_like(c[0])
+    result: FloatArray = np.zeros_like(c[0])
     for k in range(4):
         result = result + c[3 - k] * z * 1.0
         if k < 3:

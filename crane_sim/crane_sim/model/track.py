@@ -211,6 +211,8 @@ class Track:
         coeffs[5, :, 4] = e0
         coeffs[4, :, 4] = slope_e
         self._coeffs = coeffs
+        # the same, knot-major: gathering the intervals of many s is a contiguous copy
+        self._coeffs_by_knot = np.ascontiguousarray(coeffs.transpose(1, 0, 2))
         self._end_cant = float(cant[-1, 1])
 
     @property
@@ -342,7 +344,7 @@ class Track:
         inside = np.clip(s, 0.0, self.length)
         idx = np.clip(np.searchsorted(self.knots, inside, side="right") - 1, 0, len(self.knots) - 2)
         tau = (inside - self.knots[idx])[:, None]
-        c = self._coeffs[:, idx, :]
+        c = self._coeffs_by_knot[idx].transpose(1, 0, 2)  # = self._coeffs[:, idx, :]
         value = c[0]
         slope: FloatArray = np.zeros_like(value)
         for p in range(1, 6):  # Horner for value and derivative together
