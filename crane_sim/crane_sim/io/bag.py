@@ -535,6 +535,9 @@ def connection_typestore(connection):
     """The typestore for a connection: its recorded message definition if it has one."""
     msgdef = connection.msgdef
     text = msgdef.data if msgdef is not None else ""
+    ours = contract_types().definitions.get(connection.msgtype)
+    if ours is not None and text == ours[0]:
+        return writer_typestore()  # recorded as we write it: the contract's 22 types suffice
     if not text or not connection.msgtype.startswith("crane_msgs/"):
         return typestore()
     return typestore_for_definition(connection.msgtype, text)

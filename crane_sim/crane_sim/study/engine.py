@@ -26,6 +26,8 @@ from crane_sim.study.spec import Study, Variant
 from crane_sim.study.variant import ERROR, FINISHED, METRICS
 
 VARIANTS_DIR = "variants"
+EMBEDDED_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+"""Dask settings of the embedded cluster's workers (a running cluster keeps its own)."""
 BAGS_DIR = "bags"
 
 
@@ -38,6 +40,12 @@ class StudyRun:
     wall_s: float
     """s, whole study (cluster start to the last result)."""
     workers: int
+    startup_s: float = 0.0
+    """s, starting the embedded cluster (or connecting to the running one)."""
+    tasks_s: float = 0.0
+    """s, from submitting the variants to the last result."""
+    close_s: float = 0.0
+    """s, closing the client and the embedded cluster."""
 
 
 def _record_path(out: Path, variant: Variant) -> Path:
@@ -85,16 +93,21 @@ def open_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, i
     if scheduler is not None:
         client = Client(scheduler, timeout="20s")
         return client, None, len(client.scheduler_info(n_workers=-1)["workers"])
+    import dask
+
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        worker_dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    # The workers' statistical profiler samples the running task's stack every 10 ms (for the
+    # dashboard, which the embedded cluster does not serve): off, it costs CPU-bound variants.
+    with dask.config.set(EMBEDDED_WORKER_CONFIG):
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            worker_dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
     return Client(cluster), cluster, n
 
 
@@ -125,10 +138,13 @@ def run_study(
             records[variant.index] = record
     start = time.perf_counter()
     count = 0
+    startup = tasks = close = 0.0
     if todo:
         from distributed import as_completed
 
         client, cluster, count = open_client(scheduler, workers)
+        submitted = time.perf_counter()
+        startup = submitted - start
         try:
             futures = {
                 client.submit(
@@ -156,9 +172,12 @@ def run_study(
                 done += 1
                 if progress is not None:
                     progress(done)
+            tasks = time.perf_counter() - submitted
         finally:
+            closing = time.perf_counter()
             client.close()
             if cluster is not None:
                 cluster.close()
+            close = time.perf_counter() - closing
     rows = [_row(v, records[v.index]) for v in study.variants]
-    return StudyRun(rows, len(todo), time.perf_counter() - start, count)
+    return StudyRun(rows, len(todo), time.perf_counter() - start, count, startup, tasks, close)

@@ -411,17 +411,19 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
     study = load_study(study_file)
     cores = os.cpu_count() or 1
     machine = machine_parallel_speedup(min(2, cores))
-    walls = {}
+    runs = {}
     for workers in (1, 2):
         out = directory / f"study{workers}"
         shutil.rmtree(out, ignore_errors=True)
-        walls[workers] = run_study(study, out, workers=workers).wall_s
+        runs[workers] = run_study(study, out, workers=workers)
+    walls = {workers: run.wall_s for workers, run in runs.items()}
     variant = study.variants[0]
     run_variant(variant.scenario, str(variant.scenario_path))  # warm (code generation)
     start = time.perf_counter()
     for v in study.variants:
         run_variant(v.scenario, str(v.scenario_path))
     in_process = (time.perf_counter() - start) / n
+    one, two = runs[1], runs[2]
     return {
         "variants": n,
         "cores": cores,
@@ -431,6 +433,14 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
         "speedup": walls[1] / walls[2],
         "variant_in_process_s": in_process,
         "overhead_per_variant_s": walls[1] / n - in_process,
+        # the serial parts (cluster start, close) and the variants' phase alone: its speed-up
+        # and its overhead per variant over the variant run in this process
+        "cluster_start_s": [one.startup_s, two.startup_s],
+        "cluster_close_s": [one.close_s, two.close_s],
+        "tasks_one_worker_s": one.tasks_s,
+        "tasks_two_workers_s": two.tasks_s,
+        "tasks_speedup": one.tasks_s / two.tasks_s if two.tasks_s > 0 else float("nan"),
+        "task_overhead_per_variant_s": one.tasks_s / n - in_process,
     }
 
 
@@ -760,6 +770,28 @@ def table(results: dict[str, Any]) -> str:
                 None,
             )
         )
+        if "tasks_speedup" in sw:
+            start1, start2 = sw["cluster_start_s"]
+            close1, close2 = sw["cluster_close_s"]
+            rows.append(
+                (
+                    "scaling: study",
+                    "serial parts: cluster start / close (1 / 2 workers)",
+                    f"{start1:.2f} / {start2:.2f} s, {close1:.2f} / {close2:.2f} s",
+                    "",
+                    None,
+                )
+            )
+            rows.append(
+                (
+                    "scaling: study",
+                    "variants' phase alone: 1 / 2 workers, overhead per variant",
+                    f"{sw['tasks_one_worker_s']:.2f} / {sw['tasks_two_workers_s']:.2f} s, "
+                    f"{sw['tasks_speedup']:.2f}x, {sw['task_overhead_per_variant_s']:.2f} s",
+                    "",
+                    None,
+                )
+            )
         rows.append(
             (
                 "scaling: study",
@@ -910,7 +942,16 @@ def main(argv: list[str] | None = None) -> int:
         help="repetitions of the offline runs (default 5, quick 1)",
     )
     parser.add_argument("--json", default=str(REPO / "bench.json"), help="output file")
+    parser.add_argument(
+        "--section",
+        choices=("all", "study"),
+        default="all",
+        help="run one section alone (study: the Dask study throughput; the table then has "
+        "only its rows, and --json is written only when given explicitly)",
+    )
     args = parser.parse_args(argv)
+    if args.section == "study":
+        return _study_section(args.quick, args.json if "--json" in (argv or sys.argv) else None)
     repeat = args.repeat or (1 if args.quick else 5)
     results = run(
         args.quick,
@@ -926,6 +967,24 @@ def main(argv: list[str] | None = None) -> int:
         f"at start, {machine['load_average_end'][0]:.2f} at end "
         f"({machine['cores']} cores); lockstep {len(results['lockstep'])} run(s), "
         f"realtime 1 run; written {args.json}"
+    )
+    return 0
+
+
+def _study_section(quick: bool, out_json: str | None) -> int:
+    """``--section study``: bench_study alone (as ``run`` calls it), its table rows."""
+    results: dict[str, Any] = {"machine": {"load_average_start": os.getloadavg()}}
+    with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
+        results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, Path(tmp_name))
+    results["machine"]["load_average_end"] = os.getloadavg()
+    results["table"] = table(results)
+    if out_json is not None:
+        Path(out_json).write_text(json.dumps(results, indent=2, default=float))
+    print(results["table"])
+    load = results["machine"]
+    print(
+        f"\nload average {load['load_average_start'][0]:.2f} at start, "
+        f"{load['load_average_end'][0]:.2f} at end"
     )
     return 0
 
