@@ -97,7 +97,6 @@ def test_pure_rolling_is_the_default(tmp_path):
     path = tmp_path / "no-contact.yaml"
     path.write_text(yaml.safe_dump(data))
     assert load_vehicle(path).contact == PURE_ROLLING
-    assert load_vehicle(REPO / "config" / "vehicles" / "ns1600a-paper.yaml").contact == PURE_ROLLING
     data["contact"] = {"model": "pure_rolling"}
     path = tmp_path / "v.yaml"
     path.write_text(yaml.safe_dump(data))

@@ -2,6 +2,7 @@
 sweep` (a study alias) runs variants, and `python -m crane_sim.tools.bench --quick` produces
 its table and bench.json. No timing is asserted here (targets live in the benchmark)."""
 
+import dataclasses as dc
 import json
 import subprocess
 import sys
@@ -14,10 +15,16 @@ from scenario_util import PAPER, short_scenario
 @pytest.mark.unit
 def test_compiled_period_equals_python_loop():
     from crane_sim.io.scenario import load_scenario
+    from crane_sim.model.contact import PURE_ROLLING
     from crane_sim.model.dynamics import motion_channels
     from crane_sim.model.plant import CranePlant
 
-    plant = CranePlant(load_scenario(PAPER))
+    # the pure-rolling period loop (period_loop.c): the paper scenario with the paper's
+    # kinematics instead of its vehicle's creep contact
+    scenario = load_scenario(PAPER)
+    vehicle = dc.replace(scenario.vehicle, contact=PURE_ROLLING)
+    plant = CranePlant(dc.replace(scenario, vehicle=vehicle))
+    assert plant.trajectory is not None
     integrator = plant.dynamics.period_integrator()
     if not integrator.compiled:
         pytest.skip("no C compiler: only the Python loop exists")

@@ -1,5 +1,5 @@
-"""Issue 15 done-when and the issue-14 targets on the default vehicle with creep contact
-(config/vehicles/ns1600a.yaml, ``contact: {model: creep}``).
+"""Issue 15 done-when and the issue-14 targets on the shipped vehicles with creep contact
+(config/vehicles/ns1600a.yaml and ns1600a-paper.yaml, ``contact: {model: creep}``).
 
 References are the issues' limits, not earlier output: the flangeway clearance of the
 vehicle file + 2 mm, Nadal's limit for the flange angle and friction, 0.2 deg leveling on,
@@ -20,6 +20,7 @@ from crane_sim.model.parameters import LoadCase
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT = REPO / "config" / "vehicles" / "ns1600a.yaml"
+PAPER_VEHICLE = REPO / "config" / "vehicles" / "ns1600a-paper.yaml"
 ROUTE = REPO / "config" / "scenarios" / "route.yaml"
 PAPER = REPO / "config" / "scenarios" / "paper.yaml"
 FLANGE_WARD = np.tile([-1.0, 1.0], 8)  # flange-ward Y: -Y on left wheels, +Y on right ones
@@ -40,8 +41,11 @@ def _y_over_q(run: cal.CalibrationRun) -> np.ndarray:
 
 
 @pytest.mark.unit
-def test_default_vehicle_uses_creep_contact():
-    contact = load_vehicle(DEFAULT).contact
+@pytest.mark.parametrize("vehicle", [DEFAULT, PAPER_VEHICLE], ids=["default", "paper"])
+def test_shipped_vehicles_use_creep_contact(vehicle):
+    """Both shipped vehicles run on creep contact: pure rolling keeps a 3 mm offset hunting
+    forever and runs the paper vehicle's wheelsets 25-83 mm towards the outer rail (issue 14)."""
+    contact = load_vehicle(vehicle).contact
     assert contact.model == "creep"
     assert 0.005 <= contact.flangeway_clearance <= 0.0095  # 1435 gauge, EN 15313 wheelsets
     assert 0.3 <= contact.friction <= 0.4  # dry rail
@@ -76,10 +80,10 @@ def test_route_leveling_off_back_upright_on_final_straight():
     assert _y_over_q(run).max() < load_vehicle(DEFAULT).contact.nadal_limit
 
 
-def _straight_scenario(tmp_path: Path, load: LoadCase) -> Path:
+def _straight_scenario(tmp_path: Path, load: LoadCase, vehicle: Path = DEFAULT) -> Path:
     text = (
         "track:\n  gauge: 1.435\n  segments:\n    - {type: straight, length: 150.0}\n"
-        f"vehicle: {DEFAULT}\nspeed_kmh: 40.0\nts: 0.04\n"
+        f"vehicle: {vehicle}\nspeed_kmh: 40.0\nts: 0.04\n"
         "initial_conditions:\n  front_bogie: {lateral_offset: 0.003, yaw: 0.0}\n"
         "  rear_bogie: {lateral_offset: 0.0, yaw: 0.0}\nleveling: {enabled: false}\n"
         + (f"load: {{mass: {load.mass}, cg: {list(load.cg)}}}\n" if load.mass else "")
@@ -91,15 +95,17 @@ def _straight_scenario(tmp_path: Path, load: LoadCase) -> Path:
 
 
 @pytest.mark.unit
-@pytest.mark.parametrize("with_paper_load", [False, True])
-def test_straight_track_offset_default_vehicle_rolls_at_most_0p1_deg(tmp_path, with_paper_load):
-    """Issue 14 target: straight level track, 3 mm initial offset of the front bogie,
-    leveling off: peak chassis roll <= 0.1 deg, empty and with the paper's 64 t load (with
-    pure rolling the undamped kinematic hunting at 0.715 Hz near the loaded roll mode gave
-    0.154 deg); the creep forces damp the offset out (Klingel motion decays)."""
+@pytest.mark.parametrize("with_paper_load", [False, True], ids=["empty", "64t"])
+@pytest.mark.parametrize("vehicle", [DEFAULT, PAPER_VEHICLE], ids=["default", "paper"])
+def test_straight_track_offset_rolls_at_most_0p1_deg(tmp_path, vehicle, with_paper_load):
+    """Issue 14 target, both shipped vehicles: straight level track, 3 mm initial offset of the
+    front bogie, leveling off: peak chassis roll <= 0.1 deg, empty and with the paper's 64 t
+    load. With pure rolling the undamped kinematic hunting (0.715 Hz) gave 0.154 deg on the
+    loaded default vehicle and 0.13 deg on the paper vehicle (its undamped 0.18 Hz sway); the
+    creep forces damp the offset out (the Klingel motion decays)."""
     load = load_scenario(PAPER).load if with_paper_load else LoadCase()
     assert not with_paper_load or load.mass == pytest.approx(64000.0)
-    scenario = load_scenario(_straight_scenario(tmp_path, load))
+    scenario = load_scenario(_straight_scenario(tmp_path, load, vehicle))
     run = cal.run(scenario, leveling=False)
     t, y = run.series("time"), run.series("lateral_displacement")
     assert np.abs(y[0, :4]).max() > 0.002  # the offset is applied

@@ -222,7 +222,10 @@ def test_variant_equals_run_and_analyze_and_failures_resume(tmp_path):
     assert float(row["peak_retraction_mm"]) == m["retraction"]["peak_abs_m"] * 1e3
     settling = m["settling"]["settling_time_s"]
     assert row["settling_s"] == ("" if settling is None else repr(settling))
-    assert row["max_y_q"] == ""  # pure rolling: no lateral wheel forces
+    # the paper vehicle runs on creep contact: Y/Q is the analysis' derailment quotient
+    quotient = m["derailment_quotient"]
+    assert quotient["available"]
+    assert float(row["max_y_q"]) == quotient["max_Y_Q"] > 0.0
     assert (out / "bags" / study.variants[3].key / "metadata.yaml").is_file()
 
     # resume: only the failed variant runs again

@@ -9,7 +9,13 @@
 # - primary static deflection 50 mm at every axle box (heavy freight / crane bogies: a few tens
 #   of mm; 50 mm is the soft end, chosen because every figure of the paper needs roll compliance);
 # - stable upright with margin: roll stiffness about the hinge line 2.0 x m g h, every stiffness
-#   eigenvalue > 0 (lowest mode 0.18 Hz), without the hinge's 1.5 deg barrier.
+#   eigenvalue > 0 (lowest mode 0.18 Hz), without the hinge's 1.5 deg barrier;
+# - wheel-rail contact with creep forces and flange contact (the `contact:` block, as the default
+#   vehicle): the paper's pure-rolling kinematics (eqs. 30-43) keep a 3 mm offset hunting forever
+#   (no creep, so nothing damps the Klingel motion: 0.13 deg of undamped sway on straight track)
+#   and run the wheelsets 25-83 mm towards the outer rail in the R 240 m curve, 3-11 x the
+#   flangeway. Both are physically impossible; creep contact fixes both (docs/model.md 4.14).
+#   The suspension stays the paper's: springs only.
 # With these limits the paper's 6 deg and the unloaded rear inner wheel are out of reach: the hinge
 # swing limit (1.5 deg) and the primary deflection cap the roll, and the rear bogie carries half
 # the weight. Every value below is sourced or marked "assumed". SI units.
@@ -69,3 +75,17 @@ dynamics:
     cylinder_offset: 0.3       # m, h0 of (74) (assumed); h_g = 1.39 m
     stroke_limit: 0.2          # m, |d| (assumed; 8 deg of gamma)
     rate_limit: 0.1            # m/s (assumed hydraulic flow limit)
+
+# Wheel-rail contact (issue 14: docs/model.md 4.14 and 5): creep forces and flange contact, the
+# same rail, wheel and axle-box guide values as config/vehicles/ns1600a.yaml except the primary
+# lateral stiffness, which scales with this vehicle's softer primary coil.
+contact:
+  model: creep
+  flangeway_clearance: 0.0075  # m, mid-life wheelset on 1435 mm gauge (EN 15313; see ns1600a.yaml)
+  friction: 0.3                # -, dry clean rail 0.3-0.4 (Iwnicki, Handbook of Railway Vehicle Dynamics, ch. 4)
+  flange_angle_deg: 70.0       # deg, S1002-type flange (68-70 deg; Nadal's classic value 70)
+  rail_head_radius: 0.3        # m, UIC 60 crown radius (EN 13674-1: 300 mm)
+  primary_longitudinal_stiffness: 1.0e+7  # N/m per axle box: axle-box guides of a heavy bogie, 5-30 MN/m
+                               # (as ns1600a.yaml; assumed)
+  primary_lateral_stiffness: 1.0e+6       # N/m per axle box: the primary coil's shear stiffness, 0.3-0.6 of
+                               # its vertical 2.1 MN/m (Flexicoil effect; 0.48 assumed)

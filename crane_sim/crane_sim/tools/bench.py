@@ -468,7 +468,7 @@ def table(results: dict[str, Any]) -> str:
     if ours:
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 f"in-loop wall (median of {ours['runs']})",
                 f"{ours['loop_s']:.3f} s",
                 "",
@@ -477,7 +477,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 "real-time factor",
                 f"{ours['rtf']:.0f}x",
                 "100x",
@@ -486,7 +486,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 "RHS evaluations / steps (rejected)",
                 f"{ours['rhs_evaluations']} / {ours['steps']} ({ours['rejected_steps']})",
                 "",
@@ -495,7 +495,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 "error vs reference: roll / spring force",
                 f"{_fmt(ours.get('max_d_roll_rad'))} rad / {_fmt(ours.get('max_d_spring_N'))} N",
                 "<= paper method",
@@ -537,7 +537,7 @@ def table(results: dict[str, Any]) -> str:
             speedup = paper["loop_s"] / ours["loop_s"]
             rows.append(
                 (
-                    "offline paper",
+                    "offline paper, pure rolling",
                     "speed-up over the paper method",
                     f"{speedup:.1f}x",
                     "5x",
@@ -584,7 +584,7 @@ def table(results: dict[str, Any]) -> str:
     if off_lev:
         rows.append(
             (
-                "offline paper, leveling off",
+                "offline paper, pure rolling, leveling off",
                 "in-loop wall / real-time factor",
                 f"{off_lev['loop_s']:.3f} s / {off_lev['rtf']:.0f}x",
                 "",
@@ -593,7 +593,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper, leveling off",
+                "offline paper, pure rolling, leveling off",
                 "RHS evaluations / steps (rejected)",
                 f"{off_lev['rhs_evaluations']} / {off_lev['steps']} ({off_lev['rejected_steps']})",
                 "",
@@ -804,7 +804,12 @@ def run(
         tmp = Path(tmp_name)
         duration = 2.0 if quick else None
         paper_path = write_scenario(tmp, "paper.yaml", duration=duration)
-        scenario = load_scenario(paper_path)
+        shipped = load_scenario(paper_path)
+        # the integrator comparisons (reference, paper method, built-in) need the paper's
+        # pure-rolling kinematics (the precomputed trajectory); the paper vehicle's own creep
+        # contact is the "other contact model" rows
+        rolling = shipped.vehicle.contact.model == "pure_rolling"
+        scenario = shipped if rolling else other_contact_model(shipped)
         log("bench: start-up ...")
         results["startup"] = bench_startup(paper_path)
         if not quick:
@@ -840,7 +845,7 @@ def run(
             scenario, repeat, "paper", "scipy-RK45", 1e-3, 1e-4, trajectory, reference
         )
         log("bench: offline, the other contact model ...")
-        other = other_contact_model(scenario)
+        other = other_contact_model(scenario) if rolling else shipped
         for leveling, key in ((None, "other_contact"), (False, "other_contact_leveling_off")):
             offline[key], _ = bench_offline(
                 other,
