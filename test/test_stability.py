@@ -275,9 +275,20 @@ def _hand_curve_roll(vehicle, load, radius, cant, speed, wheelset_roll_mean):
     Ks = rb.hinge_line_stiffness
     G1 = GRAVITY * (m_top * hb + m_f * z_f) * math.cos(beta)
     G2 = GRAVITY * m_top * H * math.cos(beta)
-    K = np.array([[Kp + Ks - G1, -Ks], [-Ks, Ks - G2]])
     f = a * np.array([m_top * hb + m_f * z_f, m_top * H])
-    alpha = np.linalg.solve(K, f)
+    # the hinges' stiffening law k0 / (1 - (sigma / sigma_lim)^2) (docs/model.md 4.6) as its
+    # secant stiffness at the swing sigma = plate roll - frame roll, by fixed-point iteration
+    # (one pass for a stiff vehicle; the paper vehicle's swings reach half the limit)
+    k0, sigma_lim = prm.hinge_stiffness, prm.hinge_swing_limit
+    swing = 0.0
+    for _ in range(200):
+        ks = Ks + 2.0 * k0 * (1.0 / (1.0 - (swing / sigma_lim) ** 2) - 1.0)
+        alpha = np.linalg.solve(np.array([[Kp + ks - G1, -ks], [-ks, ks - G2]]), f)
+        new_swing = 0.5 * swing + 0.5 * abs(alpha[1] - alpha[0])
+        if abs(new_swing - swing) < 1e-12:
+            break
+        swing = new_swing
+    assert swing < sigma_lim
     return alpha[1] - beta
 
 
@@ -327,6 +338,38 @@ def test_quasi_steady_curve_roll_default_vehicle(tmp_path, leveling, quasi_stead
         return
     w_roll = np.mean([trajectory.at(x).roll.mean() for x in t[late]])
     expected = _hand_curve_roll(scen.vehicle, scen.load, R, cant, scen.speed, w_roll)
+    assert np.mean(roll[late]) == pytest.approx(expected, rel=0.03)
+
+
+# The paper vehicle: springs only, so the curve entry leaves its 0.18 Hz sway undamped (+-0.11
+# deg after an 80 m transition); a gentler curve, and the mean over whole sway periods.
+PAPER_QUASI_STEADY_CURVE = (700.0, 0.010, 40.0)  # R (m), cant (m), speed (km/h)
+
+
+@pytest.mark.unit
+def test_quasi_steady_curve_roll_paper_vehicle(tmp_path):
+    """Issue 14 item 6 on the second shipped vehicle: the mean chassis roll in a long curve,
+    leveling off, against the same hand moment balance (the sway is averaged over two of its
+    periods, from the vehicle's own lowest mode)."""
+    from crane_sim.model.kinematics import WheelsetTrajectory
+
+    R, cant, v_kmh = PAPER_QUASI_STEADY_CURVE
+    segs = (
+        "    - {type: straight, length: 20.0}\n    - {type: transition, length: 80.0}\n"
+        f"    - {{type: circular, length: 300.0, radius: {R}, direction: left, "
+        f"superelevation: {cant}}}\n"
+    )
+    vehicle = _pure_rolling(tmp_path, PAPER)
+    scen = load_scenario(_scenario_file(tmp_path, vehicle, segs, speed_kmh=v_kmh, load=PAPER_LOAD))
+    sway = st.analyze_vehicle(scen.vehicle.geometry, scen.vehicle.dynamics, PAPER_LOAD).modes[0]
+    trajectory = WheelsetTrajectory.from_scenario(scen)
+    run = cal.run(scen, leveling=False, trajectory=trajectory)
+    t, roll = run.series("time"), run.series("chassis_roll")
+    late = t > t[-1] - 2.0 / sway.frequency_hz
+    assert t[late][0] > (100.0 + 20.0) / scen.speed  # well inside the circular curve
+    w_roll = np.mean([trajectory.at(x).roll.mean() for x in t[late]])
+    expected = _hand_curve_roll(scen.vehicle, scen.load, R, cant, scen.speed, w_roll)
+    assert expected > math.radians(0.2)  # a real roll, not a rounding error
     assert np.mean(roll[late]) == pytest.approx(expected, rel=0.03)
 
 
