@@ -1,6 +1,7 @@
 """Recorder: complete bags on SIGINT/SIGTERM; after SIGKILL the complete chunks read back and
 `crane-sim bag repair` rebuilds the summary and metadata.yaml."""
 
+import select
 import signal
 import subprocess
 import sys
@@ -44,12 +45,31 @@ def publisher():
     rclpy.shutdown()
 
 
-def publish_states(node, pub, count, wait_matched=True):
+def wait_matched(proc, topic: str, timeout: float = 20.0) -> None:
+    """Until the recorder says it matched ``topic``'s publisher: discovery pairs the two ends
+    one at a time, so the probe seeing the subscription does not mean the recorder sees the
+    probe (under load the first ~100 messages went unrecorded); ``crane-sim run`` waits for the
+    same line."""
+    deadline = time.monotonic() + timeout
+    seen = []
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.1)
+        if not ready:
+            continue
+        line = proc.stdout.readline()
+        assert line, f"recorder exited: {''.join(seen)}"
+        seen.append(line)
+        if f"recorder: matched {topic} publishers=1" in line:
+            return
+    raise AssertionError(f"recorder never matched {topic}: {''.join(seen)}")
+
+
+def publish_states(node, pub, count, recorder):
     deadline = time.monotonic() + 20
-    while wait_matched and pub.get_subscription_count() < 1:
+    while pub.get_subscription_count() < 1:
         assert time.monotonic() < deadline, "recorder never subscribed"
         time.sleep(0.02)
-    time.sleep(0.3)
+    wait_matched(recorder, STATE.name)
     cls = message_class(STATE.msgtype)
     for k in range(count):
         msg = cls()
@@ -69,7 +89,7 @@ def test_signal_gives_a_complete_bag(tmp_path, publisher, sig):
     node, pub = publisher
     out = tmp_path / "bag"
     proc = start_recorder(out)
-    publish_states(node, pub, 300)
+    publish_states(node, pub, 300, proc)
     proc.send_signal(sig)
     assert proc.wait(20) == 0
     states = read_messages(out, ["/crane/state"])["/crane/state"]
@@ -81,7 +101,7 @@ def test_sigkill_keeps_complete_chunks_and_repair_rebuilds(tmp_path, publisher):
     node, pub = publisher
     out = tmp_path / "bag"
     proc = start_recorder(out)
-    publish_states(node, pub, N_MESSAGES)
+    publish_states(node, pub, N_MESSAGES, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait(10)
     assert not (out / "metadata.yaml").exists()
