@@ -491,3 +491,16 @@ def test_project_bags_summary_agrees_with_messages(project_bags, tmp_path):
         assert b["settling"]["settled"] is None
     off = summary["bags"][1]
     assert off["controller"]["modes"]["LOCKED"] == off["controller"]["status_samples"]
+
+
+@pytest.mark.unit
+def test_bag_namespace_from_the_state_topic():
+    from crane_sim.analysis.series import bag_namespace
+    from crane_sim.io.bag import BagError
+
+    assert bag_namespace("b", ["/crane/state", "/clock", "/rosout"]) == "/crane"
+    assert bag_namespace("b", ["/crane_b/state", "/crane_b/markers", "/clock"]) == "/crane_b"
+    assert bag_namespace("b", ["/site/crane_b/state"]) == "/site/crane_b"
+    assert bag_namespace("b", ["/clock"]) == "/crane"  # nothing recorded: the default
+    with pytest.raises(BagError, match="several graphs.*/crane_a, /crane_b"):
+        bag_namespace("b", ["/crane_a/state", "/crane_b/state"])

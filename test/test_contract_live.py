@@ -6,6 +6,7 @@ two graphs in one ROS domain under -r __ns:=/crane_a and /crane_b give two corre
 controller's QoS helper, below.)
 """
 
+import json
 import os
 import threading
 import time
@@ -17,6 +18,7 @@ from scenario_util import STATE_FIELDS, short_scenario
 from test_graph import stamp_ns
 
 from crane_msgs import contract
+from crane_sim.cli.main import main
 from crane_sim.io.bag import read_messages
 from crane_sim.io.scenario import load_scenario
 from crane_sim.nodes.graph import DomainLease, run_graph, start_node, stop
@@ -212,3 +214,29 @@ def test_two_namespaced_graphs_in_one_domain(tmp_path):
                 )
         setpoints = [m.locked for _, m in live[f"/{name}/cylinder_setpoint"]]
         assert len(setpoints) == len(a) and all(setpoints) == (not leveling)
+        # analyze and replay read a namespaced bag as a default one: the same figures as the
+        # offline reference's, and the recorded controller reproduced
+        assert (
+            main(
+                [
+                    "analyze",
+                    str(tmp_path / name),
+                    str(reference),
+                    "--out",
+                    str(tmp_path / f"an_{name}"),
+                ]
+            )
+            == 0
+        )
+        bags = json.loads((tmp_path / f"an_{name}" / "summary.json").read_text())["bags"]
+        for key, figure in (
+            ("chassis_inclination", "peak_abs_deg"),
+            ("retraction", "peak_abs_m"),
+            ("wheel_unloading", "max_dQ_Q"),
+        ):
+            assert bags[0][key][figure] == pytest.approx(bags[1][key][figure], abs=1e-9), key
+        if leveling:
+            out = tmp_path / f"replay_{name}"
+            assert main(["replay", str(tmp_path / name), "--law", "paper", "--out", str(out)]) == 0
+            result = json.loads((out / "replay.json").read_text())
+            assert result["compared"] == len(a) and result["first_divergence"] is None

@@ -21,9 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from crane_sim.analysis.series import BagSeries, stamp_ns
+from crane_sim.analysis.series import BagSeries, iter_bag, stamp_ns
 from crane_sim.io import topics as tp
-from crane_sim.io.bag import open_reader, read_messages
 from crane_sim.model.bodies import PLATE_THICKNESS
 
 TILT_FACTOR = 5.0
@@ -107,24 +106,15 @@ def peak_sample(series: BagSeries) -> int:
 
 
 def markers_at(path: Path, stamp: int) -> tuple[Any, Any] | None:
-    """(the /crane/markers message stamped ``stamp`` ns, the track markers) or None when the
-    bag has no markers (recorded before they existed)."""
-    reader = open_reader(path)
-    try:
-        carried = {c.topic for c in reader.connections if c.msgcount > 0}
-    finally:
-        reader.close()
-    if tp.MARKERS.name not in carried:
-        return None
-    wanted = [tp.MARKERS.name] + (
-        [tp.TRACK_MARKERS.name] if tp.TRACK_MARKERS.name in carried else []
-    )
-    got = read_messages(path, wanted)
-    track = got.get(tp.TRACK_MARKERS.name) or []
-    for _, msg in got.get(tp.MARKERS.name) or []:
-        if msg.markers and stamp_ns(msg.markers[0].header.stamp) == stamp:
-            return msg, (track[0][1] if track else None)
-    return None
+    """(the markers message stamped ``stamp`` ns, the track markers) or None when the bag has
+    no markers (recorded before they existed); any namespace (:func:`iter_bag`)."""
+    found, track = None, None
+    for topic, msg in iter_bag(path, (), (tp.MARKERS.name, tp.TRACK_MARKERS.name)):
+        if topic == tp.TRACK_MARKERS.name:
+            track = track or msg
+        elif found is None and msg.markers and stamp_ns(msg.markers[0].header.stamp) == stamp:
+            found = msg
+    return None if found is None else (found, track)
 
 
 def _draw_crane(ax: Any, array: Any, track: Any, factor: float) -> None:

@@ -6,13 +6,14 @@ Time is the *header stamp* of each message (s), never the bag's receive timestam
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from crane_leveling.stamps import ns_of
+from crane_msgs.contract import DEFAULT_NAMESPACE
 from crane_sim.io import topics as tp
 from crane_sim.io.bag import BagError, connection_typestore, open_reader
 
@@ -103,6 +104,22 @@ def stamp_ns(stamp) -> int:
     return ns_of(stamp)
 
 
+def bag_namespace(path: str | Path, topics: Iterable[str]) -> str:
+    """The namespace of the graph that recorded a bag with these ``topics``: where its
+    ``state`` topic sits (``/crane`` for a default graph, ``/crane_b`` for ``crane-sim run
+    --namespace crane_b``); the default when there is none. BagError if it holds several."""
+    tail = "/" + tp.STATE.relative_name
+    found = sorted({t[: -len(tail)] for t in topics if t.endswith(tail) and len(t) > len(tail)})
+    if not found or DEFAULT_NAMESPACE in found:
+        return DEFAULT_NAMESPACE
+    if len(found) > 1:
+        raise BagError(
+            f"{path}: holds the topics of several graphs (namespaces {', '.join(found)}); "
+            "analyze one graph per bag"
+        )
+    return found[0]
+
+
 def iter_bag(
     path: str | Path,
     required: Sequence[str],
@@ -116,6 +133,10 @@ def iter_bag(
     that is truncated (no MCAP footer), corrupt data, a required topic absent or empty.
     ``progress(fraction)`` is called while reading (fraction of the messages read, 0..1) when
     the bag holds at least ``progress_min_messages`` of them, else only once at the end.
+
+    Topics are named as in a default graph (``/crane/...``, the contract's ``name``) whatever
+    namespace recorded the bag (:func:`bag_namespace`): a bag of ``crane-sim run --namespace
+    crane_b`` reads the same.
     """
     path = Path(path)
     _check_mcap_files(path)
@@ -124,7 +145,12 @@ def iter_bag(
         counts: dict[str, int] = {}
         for conn in reader.connections:
             counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
-        for topic in required:
+        namespace = bag_namespace(path, counts)
+        # bag topic -> default-graph name, for every contract topic (identity by default)
+        as_default = {spec.resolve(namespace): spec.name for spec in tp.ALL_TOPICS}
+        in_bag = {default: topic for topic, default in as_default.items()}
+        for name in required:
+            topic = in_bag.get(name, name)
             if topic not in counts:
                 raise BagError(
                     f"{path}: topic {topic} not in the bag "
@@ -132,8 +158,12 @@ def iter_bag(
                 )
             if counts[topic] == 0:
                 raise BagError(f"{path}: topic {topic} has no messages")
-        wanted = set(required) | set(optional)
+        wanted = {in_bag.get(name, name) for name in (*required, *optional)}
         conns = [c for c in reader.connections if c.topic in wanted]
+        if not conns:  # (rosbags reads every connection for an empty list)
+            if progress is not None:
+                progress(1.0)
+            return
         total = max(sum(c.msgcount for c in conns), 1)
         stores = {c.id: connection_typestore(c) for c in conns}
         done = 0
@@ -147,7 +177,7 @@ def iter_bag(
                 done += 1
                 if progress is not None and done % step == 0 and total >= progress_min_messages:
                     progress(min(done / total, 1.0))
-                yield conn.topic, msg
+                yield as_default.get(conn.topic, conn.topic), msg
         except BagError:
             raise
         except Exception as exc:  # rosbags/mcap raise many types on bad bytes
