@@ -502,5 +502,5 @@ def test_bag_namespace_from_the_state_topic():
     assert bag_namespace("b", ["/crane_b/state", "/crane_b/markers", "/clock"]) == "/crane_b"
     assert bag_namespace("b", ["/site/crane_b/state"]) == "/site/crane_b"
     assert bag_namespace("b", ["/clock"]) == "/crane"  # nothing recorded: the default
-    with pytest.raises(BagError, match="several graphs.*/crane_a, /crane_b"):
+    with pytest.raises(BagError, match=r"several graphs.*/crane_a, /crane_b"):
         bag_namespace("b", ["/crane_a/state", "/crane_b/state"])
