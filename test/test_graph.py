@@ -240,7 +240,8 @@ def test_crane_sim_run_cli_offline_and_bad_input(tmp_path, capsys):
 
 
 @pytest.mark.graph
-def test_check_controller_reports_our_controller_conformant(tmp_path, capsys):
+@pytest.mark.parametrize("namespace", [None, "crane_b"], ids=["default", "namespaced"])
+def test_check_controller_reports_our_controller_conformant(tmp_path, capsys, namespace):
     import json
     import os
     import subprocess
@@ -270,6 +271,7 @@ def test_check_controller_reports_our_controller_conformant(tmp_path, capsys):
                             "use_sim_time": True,
                         }
                     ),
+                    *(["-r", f"__ns:=/{namespace}"] if namespace else []),
                 ]
             )
             try:
@@ -282,6 +284,7 @@ def test_check_controller_reports_our_controller_conformant(tmp_path, capsys):
                         "2.0",
                         "--json",
                         str(tmp_path / "check.json"),
+                        *(["--namespace", namespace] if namespace else []),
                     ]
                 )
             finally:
