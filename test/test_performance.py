@@ -68,10 +68,15 @@ def test_compiled_model_equals_casadi_and_is_cached_by_its_sources(tmp_path, mon
     from crane_sim.io.scenario import load_scenario
     from crane_sim.model import equations, integrator
     from crane_sim.model.bodies import solids_function
+    from crane_sim.model.contact import PURE_ROLLING
     from crane_sim.model.dynamics import motion_channels
     from crane_sim.model.plant import CranePlant
 
-    plant = CranePlant(load_scenario(PAPER))
+    scenario = load_scenario(PAPER)  # with the paper's kinematics: a trajectory to sample
+    plant = CranePlant(
+        dc.replace(scenario, vehicle=dc.replace(scenario.vehicle, contact=PURE_ROLLING))
+    )
+    assert plant.trajectory is not None
     compiled = plant.dynamics.period_integrator()
     if not compiled.compiled:
         pytest.skip("no C compiler: only the virtual machine exists")
