@@ -47,7 +47,7 @@ Message = tuple[tp.TopicSpec, dict | bytes]
 
 #: stale_timeout in periods, all modes (realtime jitter allowance; docs/reliability.md)
 STALE_PERIODS = 2.5
-#: rad, the controller's plausibility limit per period (7 x the largest step in the paper run)
+#: rad, the controller's plausibility limit per period (6 x the largest step in the paper run)
 MAX_SAMPLE_STEP = 0.02
 #: samples of a bit-identical reading that make it stuck
 STUCK_SAMPLES = 10

@@ -8,8 +8,10 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   separately), real-time factor, RHS evaluations, integrator steps; the same run with the
   paper's method (scipy ``solve_ivp`` RK45, rtol 1e-3, atol 1e-4, on the same model) and
   errors of both against a tight-tolerance reference run (built-in Dormand-Prince, rtol
-  1e-10, atol 1e-12): max |d chassis roll| and max |d driving-wheel spring force|.
-  Median of ``--repeat`` runs (default 5).
+  1e-10, atol 1e-12): max |d chassis roll| and max |d driving-wheel spring force|. These
+  integrator comparisons run the paper scenario with the paper's pure-rolling kinematics
+  (its precomputed trajectory); the shipped paper vehicle's creep contact is the "other
+  contact model" rows. Median of ``--repeat`` runs (default 5).
 * offline with bag: ``run_offline`` (what ``crane-sim run --mode offline`` does) in a child
   process: in-loop wall time, bag size and write rate, peak RSS of the process.
 * lockstep graph: plant, controller and recorder over DDS; real-time factor of the loop and
