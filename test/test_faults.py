@@ -15,7 +15,6 @@ from scenario_util import CURVE_TRACK, short_scenario
 from crane_sim.io.bag import read_messages
 from crane_sim.io.scenario import load_scenario, parse_faults
 from crane_sim.io.schema import ConfigError
-from crane_sim.model.kinematics import WheelsetTrajectory
 from crane_sim.sim.faults import SensorFaultInjector
 from crane_sim.sim.loop import run_offline
 
@@ -252,13 +251,10 @@ def window(fault):
 def fault_runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("faults")
     runs = {}
-    trajectory = None  # the same prescribed wheelset motion in every run: computed once
     for name, (fault, _) in CASES.items():
         path = short_scenario(tmp, RUN, name=f"{name}.yaml", faults=[fault], track=CURVE_TRACK)
         scenario = load_scenario(path)
-        if trajectory is None:
-            trajectory = WheelsetTrajectory.from_scenario(scenario)
-        summary = run_offline(scenario, tmp / name, trajectory=trajectory)
+        summary = run_offline(scenario, tmp / name)  # the shipped vehicle's creep contact
         runs[name] = (scenario, read_messages(summary.bag, TOPICS))
     return runs
 

@@ -141,29 +141,31 @@ def test_paper_scenario_within_the_geometric_roll_bound():
     pytest.importorskip("crane_leveling.law")
     from crane_sim.cli.calibrate import run
     from crane_sim.io.scenario import load_scenario
-    from crane_sim.model.kinematics import WheelsetTrajectory
     from crane_sim.model.stability import analyze_vehicle
 
     sc = load_scenario(PAPER)
-    # the prescribed wheelset motion does not depend on the leveling: computed once for both
-    trajectory = WheelsetTrajectory.from_scenario(sc)
+    assert sc.vehicle.contact.model == "creep"  # the shipped vehicle as it runs (no trajectory)
     prm, geo = sc.vehicle.dynamics, sc.vehicle.geometry
     static = analyze_vehicle(geo, prm, sc.load).static
     lift_roll = (
         min(d for row in static.primary_deflections[4:] for d in row) / geo.axle_box_half_spacing
     )
     cant = math.asin(0.025 / geo.contact_distance)
-    off = run(sc, leveling=False, trajectory=trajectory)
+    off = run(sc, leveling=False)
     assert (
         math.radians(0.5)
         <= off.peak_outward_inclination
         <= prm.hinge_swing_limit + lift_roll - cant
     )
     assert off.rear_inner_driving_force.min() > 0.0  # not unloaded
-    on = run(sc, leveling=True, trajectory=trajectory)
+    on = run(sc, leveling=True)
     assert on.peak_inclination <= math.radians(0.2)
     assert all(s.integrator_ok for s in off.states + on.states)
-    # wheelsets toward the outer rail (right, -) in the left curve
+    # chord position of a long rigid bogie: the versine of its 5.25 m wheelbase on R 240 m,
+    # L^2 / (8 R) = 14 mm, is about the 2 x 7.5 mm play, so each bogie's leading wheelset runs
+    # at the outer rail's flange (right, -, in the left curve) and its trailing one toward the
+    # inner rail
     k = off.series("curvature")
-    lat = off.series("lateral_displacement")[np.abs(k) > 0.99 * np.max(np.abs(k))]
-    assert np.all(lat.mean(axis=0) < 0)
+    lat = off.series("lateral_displacement")[np.abs(k) > 0.99 * np.max(np.abs(k))].mean(axis=0)
+    clearance = sc.vehicle.contact.flangeway_clearance
+    assert np.all(lat[[0, 4]] < -0.5 * clearance) and np.all(lat[[3, 7]] > 0.5 * clearance)
