@@ -23,7 +23,8 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   ``crane-sim run``), wall time including start-up measured here.
 * peak RSS (VmHWM) of every node process, polled from /proc while it runs.
 * scaling: offline time against track length; ``crane-sim study`` of N speed variants
-  with 1 worker and with one worker per core.
+  with 1 worker and with one worker per core, with its serial parts (cluster start and
+  close) and the variants' phase alone (``--section study`` runs this section alone).
 
 Each benchmark is a function returning its figures (a dict, the bench.json section). Those
 that need a fresh process (start-up, cold code generation, offline with bag) run as
@@ -391,7 +392,8 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
     """``crane-sim study`` of ``n`` speed variants on an embedded cluster of 1 and of 2
     workers (wall s, speed-up), the per-variant overhead (study wall with 1 worker per
     variant minus the variant run in this process, warm) and the machine's own parallel
-    speed-up now (the ceiling)."""
+    speed-up now (the ceiling); then the serial parts (cluster start, close) and the
+    variants' phase alone (submit to last result): its speed-up and overhead per variant."""
     import shutil
 
     from crane_sim.study.engine import run_study
