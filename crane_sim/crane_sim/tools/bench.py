@@ -8,8 +8,10 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   separately), real-time factor, RHS evaluations, integrator steps; the same run with the
   paper's method (scipy ``solve_ivp`` RK45, rtol 1e-3, atol 1e-4, on the same model) and
   errors of both against a tight-tolerance reference run (built-in Dormand-Prince, rtol
-  1e-10, atol 1e-12): max |d chassis roll| and max |d driving-wheel spring force|.
-  Median of ``--repeat`` runs (default 5).
+  1e-10, atol 1e-12): max |d chassis roll| and max |d driving-wheel spring force|. These
+  integrator comparisons run the paper scenario with the paper's pure-rolling kinematics
+  (its precomputed trajectory); the shipped paper vehicle's creep contact is the "other
+  contact model" rows. Median of ``--repeat`` runs (default 5).
 * offline with bag: ``run_offline`` (what ``crane-sim run --mode offline`` does) in a child
   process: in-loop wall time, bag size and write rate, peak RSS of the process.
 * lockstep graph: plant, controller and recorder over DDS; real-time factor of the loop and
@@ -21,7 +23,8 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   ``crane-sim run``), wall time including start-up measured here.
 * peak RSS (VmHWM) of every node process, polled from /proc while it runs.
 * scaling: offline time against track length; ``crane-sim study`` of N speed variants
-  with 1 worker and with one worker per core.
+  with 1 worker and with one worker per core, with its serial parts (cluster start and
+  close) and the variants' phase alone (``--section study`` runs this section alone).
 
 Each benchmark is a function returning its figures (a dict, the bench.json section). Those
 that need a fresh process (start-up, cold code generation, offline with bag) run as
@@ -389,7 +392,8 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
     """``crane-sim study`` of ``n`` speed variants on an embedded cluster of 1 and of 2
     workers (wall s, speed-up), the per-variant overhead (study wall with 1 worker per
     variant minus the variant run in this process, warm) and the machine's own parallel
-    speed-up now (the ceiling)."""
+    speed-up now (the ceiling); then the serial parts (cluster start, close) and the
+    variants' phase alone (submit to last result): its speed-up and overhead per variant."""
     import shutil
 
     from crane_sim.study.engine import run_study
@@ -411,17 +415,19 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
     study = load_study(study_file)
     cores = os.cpu_count() or 1
     machine = machine_parallel_speedup(min(2, cores))
-    walls = {}
+    runs = {}
     for workers in (1, 2):
         out = directory / f"study{workers}"
         shutil.rmtree(out, ignore_errors=True)
-        walls[workers] = run_study(study, out, workers=workers).wall_s
+        runs[workers] = run_study(study, out, workers=workers)
+    walls = {workers: run.wall_s for workers, run in runs.items()}
     variant = study.variants[0]
     run_variant(variant.scenario, str(variant.scenario_path))  # warm (code generation)
     start = time.perf_counter()
     for v in study.variants:
         run_variant(v.scenario, str(v.scenario_path))
     in_process = (time.perf_counter() - start) / n
+    one, two = runs[1], runs[2]
     return {
         "variants": n,
         "cores": cores,
@@ -431,6 +437,14 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
         "speedup": walls[1] / walls[2],
         "variant_in_process_s": in_process,
         "overhead_per_variant_s": walls[1] / n - in_process,
+        # the serial parts (cluster start, close) and the variants' phase alone: its speed-up
+        # and its overhead per variant over the variant run in this process
+        "cluster_start_s": [one.startup_s, two.startup_s],
+        "cluster_close_s": [one.close_s, two.close_s],
+        "tasks_one_worker_s": one.tasks_s,
+        "tasks_two_workers_s": two.tasks_s,
+        "tasks_speedup": one.tasks_s / two.tasks_s if two.tasks_s > 0 else float("nan"),
+        "task_overhead_per_variant_s": one.tasks_s / n - in_process,
     }
 
 
@@ -468,7 +482,7 @@ def table(results: dict[str, Any]) -> str:
     if ours:
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 f"in-loop wall (median of {ours['runs']})",
                 f"{ours['loop_s']:.3f} s",
                 "",
@@ -477,7 +491,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 "real-time factor",
                 f"{ours['rtf']:.0f}x",
                 "100x",
@@ -486,7 +500,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 "RHS evaluations / steps (rejected)",
                 f"{ours['rhs_evaluations']} / {ours['steps']} ({ours['rejected_steps']})",
                 "",
@@ -495,7 +509,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper",
+                "offline paper, pure rolling",
                 "error vs reference: roll / spring force",
                 f"{_fmt(ours.get('max_d_roll_rad'))} rad / {_fmt(ours.get('max_d_spring_N'))} N",
                 "<= paper method",
@@ -537,7 +551,7 @@ def table(results: dict[str, Any]) -> str:
             speedup = paper["loop_s"] / ours["loop_s"]
             rows.append(
                 (
-                    "offline paper",
+                    "offline paper, pure rolling",
                     "speed-up over the paper method",
                     f"{speedup:.1f}x",
                     "5x",
@@ -584,7 +598,7 @@ def table(results: dict[str, Any]) -> str:
     if off_lev:
         rows.append(
             (
-                "offline paper, leveling off",
+                "offline paper, pure rolling, leveling off",
                 "in-loop wall / real-time factor",
                 f"{off_lev['loop_s']:.3f} s / {off_lev['rtf']:.0f}x",
                 "",
@@ -593,7 +607,7 @@ def table(results: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                "offline paper, leveling off",
+                "offline paper, pure rolling, leveling off",
                 "RHS evaluations / steps (rejected)",
                 f"{off_lev['rhs_evaluations']} / {off_lev['steps']} ({off_lev['rejected_steps']})",
                 "",
@@ -760,6 +774,28 @@ def table(results: dict[str, Any]) -> str:
                 None,
             )
         )
+        if "tasks_speedup" in sw:
+            start1, start2 = sw["cluster_start_s"]
+            close1, close2 = sw["cluster_close_s"]
+            rows.append(
+                (
+                    "scaling: study",
+                    "serial parts: cluster start / close (1 / 2 workers)",
+                    f"{start1:.2f} / {start2:.2f} s, {close1:.2f} / {close2:.2f} s",
+                    "",
+                    None,
+                )
+            )
+            rows.append(
+                (
+                    "scaling: study",
+                    "variants' phase alone: 1 / 2 workers, overhead per variant",
+                    f"{sw['tasks_one_worker_s']:.2f} / {sw['tasks_two_workers_s']:.2f} s, "
+                    f"{sw['tasks_speedup']:.2f}x, {sw['task_overhead_per_variant_s']:.2f} s",
+                    "",
+                    None,
+                )
+            )
         rows.append(
             (
                 "scaling: study",
@@ -804,7 +840,12 @@ def run(
         tmp = Path(tmp_name)
         duration = 2.0 if quick else None
         paper_path = write_scenario(tmp, "paper.yaml", duration=duration)
-        scenario = load_scenario(paper_path)
+        shipped = load_scenario(paper_path)
+        # the integrator comparisons (reference, paper method, built-in) need the paper's
+        # pure-rolling kinematics (the precomputed trajectory); the paper vehicle's own creep
+        # contact is the "other contact model" rows
+        rolling = shipped.vehicle.contact.model == "pure_rolling"
+        scenario = shipped if rolling else other_contact_model(shipped)
         log("bench: start-up ...")
         results["startup"] = bench_startup(paper_path)
         if not quick:
@@ -840,7 +881,7 @@ def run(
             scenario, repeat, "paper", "scipy-RK45", 1e-3, 1e-4, trajectory, reference
         )
         log("bench: offline, the other contact model ...")
-        other = other_contact_model(scenario)
+        other = other_contact_model(scenario) if rolling else shipped
         for leveling, key in ((None, "other_contact"), (False, "other_contact_leveling_off")):
             offline[key], _ = bench_offline(
                 other,
@@ -910,7 +951,16 @@ def main(argv: list[str] | None = None) -> int:
         help="repetitions of the offline runs (default 5, quick 1)",
     )
     parser.add_argument("--json", default=str(REPO / "bench.json"), help="output file")
+    parser.add_argument(
+        "--section",
+        choices=("all", "study"),
+        default="all",
+        help="run one section alone (study: the Dask study throughput; the table then has "
+        "only its rows, and --json is written only when given explicitly)",
+    )
     args = parser.parse_args(argv)
+    if args.section == "study":
+        return _study_section(args.quick, args.json if "--json" in (argv or sys.argv) else None)
     repeat = args.repeat or (1 if args.quick else 5)
     results = run(
         args.quick,
@@ -926,6 +976,24 @@ def main(argv: list[str] | None = None) -> int:
         f"at start, {machine['load_average_end'][0]:.2f} at end "
         f"({machine['cores']} cores); lockstep {len(results['lockstep'])} run(s), "
         f"realtime 1 run; written {args.json}"
+    )
+    return 0
+
+
+def _study_section(quick: bool, out_json: str | None) -> int:
+    """``--section study``: bench_study alone (as ``run`` calls it), its table rows."""
+    results: dict[str, Any] = {"machine": {"load_average_start": os.getloadavg()}}
+    with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
+        results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, Path(tmp_name))
+    results["machine"]["load_average_end"] = os.getloadavg()
+    results["table"] = table(results)
+    if out_json is not None:
+        Path(out_json).write_text(json.dumps(results, indent=2, default=float))
+    print(results["table"])
+    load = results["machine"]
+    print(
+        f"\nload average {load['load_average_start'][0]:.2f} at start, "
+        f"{load['load_average_end'][0]:.2f} at end"
     )
     return 0
 
