@@ -53,6 +53,7 @@ from .law import LAWS, LevelingParams, Setpoint, make_law
 from .pairing import INCLINOMETER, LINKAGE, SensorPairing, SensorReading
 from .params_file import NODE_NAME, node_key_matches, params_json
 from .qos import contract_qos
+from .realtime import FIFO_PRIORITY
 from .stamps import ns_from_seconds, ns_of, sec_nanosec
 from .vehicle import read_vehicle_leveling
 
@@ -115,7 +116,16 @@ INT_PARAMS: dict[str, tuple[int, str, tuple[int, int]]] = {
         (0, 10000),
     ),
 }
-BOOL_PARAMS = ("leveling_enabled", "use_sim_time")
+BOOL_PARAMS = ("leveling_enabled", "use_sim_time", "realtime")
+#: node-only integer parameters (not the law's), as INT_PARAMS
+NODE_INT_PARAMS: dict[str, tuple[int, str, tuple[int, int]]] = {
+    "realtime_priority": (
+        FIFO_PRIORITY,
+        "SCHED_FIFO priority (1..99) every thread of the node asks for when realtime is on; "
+        "0: none (the garbage collector is still frozen). Read at start.",
+        (0, 99),
+    ),
+}
 # name -> the allowed values, or None: any string
 STRING_PARAMS: dict[str, tuple[str, ...] | None] = {"law": LAWS, "vehicle_file": None}
 
@@ -196,8 +206,8 @@ def check_params_file(path: str) -> dict[str, object]:
                     fail(key, f"must be finite (got {value})")
                 if not lo <= value <= hi:
                     fail(key, f"must be in [{lo:g}, {hi:g}] (got {value:g})")
-            elif name in INT_PARAMS:
-                lo, hi = INT_PARAMS[name][2]
+            elif name in INT_PARAMS or name in NODE_INT_PARAMS:
+                lo, hi = (INT_PARAMS.get(name) or NODE_INT_PARAMS[name])[2]
                 if isinstance(value, bool) or not isinstance(value, int):
                     fail(key, f"must be an integer (got {value!r})")
                 if not lo <= value <= hi:
@@ -302,6 +312,30 @@ class LevelingController(Node):
                 additional_constraints="one of " + ", ".join(LAWS),
             ),
         )
+        # On the wall clock (a HIL bench) by default; crane-sim run --mode realtime sets it
+        # under use_sim_time too (the plant is paced by the wall clock, its /clock follows).
+        self.declare_parameter(
+            "realtime",
+            not self.get_parameter("use_sim_time").value,
+            ParameterDescriptor(
+                description="Run as a realtime section: garbage collector frozen, every thread "
+                "SCHED_FIFO at realtime_priority where the OS grants it (else one warning). "
+                "Default: true on the wall clock, false under use_sim_time. Read at start.",
+                type=ParameterType.PARAMETER_BOOL,
+                read_only=True,
+            ),
+        )
+        for name, (default, text, (lo, hi)) in NODE_INT_PARAMS.items():
+            self.declare_parameter(
+                name,
+                int(default),
+                ParameterDescriptor(
+                    description=text,
+                    type=ParameterType.PARAMETER_INTEGER,
+                    integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)],
+                    read_only=True,
+                ),
+            )
         self.declare_parameter(
             "vehicle_file",
             "",
@@ -490,12 +524,16 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = LevelingController()
-        if node.get_parameter("use_sim_time").value:
+        if not node.get_parameter("realtime").value:
             rclpy.spin(node)
-        else:  # on the wall clock (realtime, HIL): no collector pauses, SCHED_FIFO if granted
+        else:  # realtime (HIL): no collector pauses, SCHED_FIFO for every thread if granted
             from crane_leveling.realtime import RealtimeSection
 
-            with RealtimeSection():
+            with RealtimeSection(node.get_parameter("realtime_priority").value) as section:
+                if section.warning is not None:
+                    node.get_logger().warning(section.warning)
+                else:
+                    node.get_logger().info(section.describe())
                 rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

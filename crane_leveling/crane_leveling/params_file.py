@@ -30,7 +30,7 @@ PARAM_NAMES: dict[str, str] = {
     f.name: ("leveling_enabled" if f.name == "enabled" else f.name) for f in fields(LevelingParams)
 }
 #: node-only parameters a params file may hold besides those of LevelingParams
-NODE_ONLY = ("pair_timeout", "use_sim_time", "vehicle_file")
+NODE_ONLY = ("pair_timeout", "use_sim_time", "vehicle_file", "realtime", "realtime_priority")
 
 
 def params_file_name(vehicle_stem: str) -> str:

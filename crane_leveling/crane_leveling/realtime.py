@@ -1,8 +1,17 @@
-"""Keeping a realtime loop on time (ROS-free): no garbage-collector pauses, real-time
-scheduling where the OS grants it, and a sleep that ends with a short spin.
+"""Keeping a realtime loop on time (ROS-free): no garbage-collector pauses, and real-time
+scheduling (SCHED_FIFO) for every thread of the process where the OS grants it.
 
 Used by the plant node's realtime loop and by the controller node (its wake-up path: the
-callback that turns a sensor pair into a setpoint) when they run on the wall clock.
+middleware's receive threads and the callback that turns a sensor pair into a setpoint) when
+they run on the wall clock. Under a competing load a SCHED_OTHER thread that wakes up waits
+for the CPU behind it for milliseconds; a SCHED_FIFO thread preempts it at once. The policy
+is set on every thread the process has when the section starts (rclpy's and the DDS
+middleware's: receive, event, discovery threads), and threads they start later inherit it.
+
+Granted to root, to a process with CAP_SYS_NICE, or to a user with an rtprio limit at least
+the priority asked (``ulimit -r``, /etc/security/limits.conf ``@realtime - rtprio 20``).
+Where it is not granted the section still freezes the collector, runs at normal priority and
+says so in one line (:attr:`RealtimeSection.warning`).
 """
 
 from __future__ import annotations
@@ -10,56 +19,84 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
-import time
+from collections.abc import Callable
 from types import TracebackType
 
-#: SCHED_FIFO priority asked for (1..99; 10: above every normal task, below the kernel's
-#: own threads and IRQ handlers, which run at 50)
+#: SCHED_FIFO priority asked for by default (1..99; 10: above every normal task, below the
+#: kernel's threaded IRQ handlers, which run at 50)
 FIFO_PRIORITY = 10
-#: s, the last part of a precise sleep is spent spinning (the kernel's wake-up after a timed
-#: sleep can be late by this much on a VM or a loaded core)
-SPIN_S = 0.0005
+
+SetScheduler = Callable[[int, int, "os.sched_param"], None]
 
 
 class RealtimeSection:
     """Context for a realtime loop: the garbage collector is frozen (everything allocated
-    so far moved to the permanent generation) and disabled, and the process asks for
-    SCHED_FIFO; both undone on exit. ``fifo``: whether the OS granted SCHED_FIFO (it needs
-    CAP_SYS_NICE or an rtprio limit; otherwise the loop runs at normal priority)."""
+    so far moved to the permanent generation) and disabled, and every thread of the process
+    asks for SCHED_FIFO at ``priority`` (0: do not ask); both undone on exit.
 
-    def __init__(self, priority: int = FIFO_PRIORITY, scheduling: bool = True) -> None:
+    ``fifo``: whether the OS granted SCHED_FIFO (to every thread); ``warning``: when it was
+    asked for and not granted, one line saying why and what runs instead (else None).
+    ``setscheduler``: ``os.sched_setscheduler`` (replaceable in tests)."""
+
+    def __init__(
+        self,
+        priority: int = FIFO_PRIORITY,
+        setscheduler: SetScheduler | None = None,
+    ) -> None:
+        if not 0 <= priority <= 99:
+            raise ValueError(f"realtime priority: must be in [0, 99] (got {priority})")
         self.priority = priority
-        self.scheduling = scheduling
         self.fifo = False
+        self.warning: str | None = None
+        self.threads = 0
+        """threads set to SCHED_FIFO."""
+        self._set = setscheduler or os.sched_setscheduler
         self._gc_was_enabled = False
-        self._policy: tuple[int, int] | None = None
-        self._threads: list[int] = []
-
-    def _restore(self) -> None:
-        """Back to the policy the process had (every thread set before)."""
-        if self._policy is not None:
-            for tid in self._threads:
-                with contextlib.suppress(OSError):
-                    os.sched_setscheduler(tid, self._policy[0], os.sched_param(self._policy[1]))
-        self._policy = None
+        self._changed: list[tuple[int, int, int]] = []  # (tid, policy, priority) before
 
     def __enter__(self) -> RealtimeSection:
         self._gc_was_enabled = gc.isenabled()
         gc.collect()
         gc.freeze()
         gc.disable()
-        if self.scheduling:
-            # every thread of the process (the middleware's receive threads deliver the
-            # messages the loop waits for); a thread started later keeps its own policy
-            self._threads = _thread_ids()
-            try:
-                self._policy = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
-                for tid in self._threads:
-                    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(self.priority))
-                self.fifo = True
-            except (OSError, AttributeError):  # not permitted, or no SCHED_FIFO here
-                self._restore()
+        if self.priority > 0:
+            self._request_fifo()
         return self
+
+    def _request_fifo(self) -> None:
+        if not hasattr(os, "SCHED_FIFO"):
+            self.warning = "realtime: SCHED_FIFO is not available here; normal priority"
+            return
+        param = os.sched_param(self.priority)
+        try:
+            for tid in _thread_ids():
+                try:
+                    before = (
+                        tid,
+                        os.sched_getscheduler(tid),
+                        os.sched_getparam(tid).sched_priority,
+                    )
+                    self._set(tid, os.SCHED_FIFO, param)
+                except ProcessLookupError:  # the thread ended meanwhile
+                    continue
+                self._changed.append(before)
+        except OSError as exc:  # PermissionError: no CAP_SYS_NICE and no rtprio limit
+            self._restore()
+            self.warning = (
+                f"realtime: SCHED_FIFO priority {self.priority} not granted "
+                f"({exc.strerror or exc}; needs CAP_SYS_NICE or an rtprio limit >= "
+                f"{self.priority}, e.g. ulimit -r {self.priority}): normal priority"
+            )
+            return
+        self.fifo = True
+        self.threads = len(self._changed)
+
+    def _restore(self) -> None:
+        """Back to the policy each changed thread had."""
+        for tid, policy, priority in reversed(self._changed):
+            with contextlib.suppress(OSError):
+                self._set(tid, policy, os.sched_param(priority))
+        self._changed = []
 
     def __exit__(
         self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
@@ -69,6 +106,15 @@ class RealtimeSection:
         if self._gc_was_enabled:
             gc.enable()
 
+    def describe(self) -> str:
+        """One line for the log: what the section got."""
+        if self.fifo:
+            return (
+                f"realtime: SCHED_FIFO priority {self.priority} on {self.threads} threads, "
+                "garbage collector frozen"
+            )
+        return self.warning or "realtime: normal priority (not asked), garbage collector frozen"
+
 
 def _thread_ids() -> list[int]:
     """The ids of this process's threads (Linux /proc; elsewhere: the calling thread, 0)."""
@@ -76,13 +122,3 @@ def _thread_ids() -> list[int]:
         return sorted(int(name) for name in os.listdir("/proc/self/task"))
     except OSError:
         return [0]
-
-
-def sleep_until(deadline: float, spin: float = SPIN_S) -> None:
-    """Wait until ``time.monotonic() >= deadline`` (s): sleep to ``spin`` before it, then
-    spin, so the return is late by microseconds rather than by a wake-up delay."""
-    remaining = deadline - time.monotonic()
-    if remaining > spin:
-        time.sleep(remaining - spin)
-    while time.monotonic() < deadline:
-        pass

@@ -56,7 +56,13 @@ def generate_launch_description():
         output="screen",
         parameters=[
             cfg["controller_params"],
-            {"leveling_enabled": cfg["leveling"], "law": cfg["law"], "use_sim_time": True},
+            {
+                "leveling_enabled": cfg["leveling"],
+                "law": cfg["law"],
+                "use_sim_time": True,
+                # realtime mode: the controller runs SCHED_FIFO where granted, as the plant
+                "realtime": PythonExpression(["'", cfg["mode"], "' == 'realtime'"]),
+            },
         ],
     )
     plant = Node(

@@ -212,7 +212,14 @@ def run_graph(
             controller = start_node(
                 "controller",
                 "crane_leveling.controller_node",
-                {"leveling_enabled": leveling, "law": law, "use_sim_time": True},
+                # realtime: the controller too runs as a realtime section (SCHED_FIFO where
+                # granted), as on a HIL bench; under use_sim_time it would not by default
+                {
+                    "leveling_enabled": leveling,
+                    "law": law,
+                    "use_sim_time": True,
+                    **({"realtime": True} if mode == "realtime" else {}),
+                },
                 env,
                 log_dir,
                 params_file=params_file,

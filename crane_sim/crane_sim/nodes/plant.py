@@ -31,7 +31,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from crane_leveling.realtime import RealtimeSection
+from crane_leveling.realtime import FIFO_PRIORITY, RealtimeSection
 from crane_leveling.stamps import ns_of
 from crane_sim.io import messages as m
 from crane_sim.io import topics as tp
@@ -119,6 +119,15 @@ class PlantNode(Node):
             ParameterDescriptor(
                 description="simulated seconds to run (0: the scenario's duration / end of track)",
                 floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6, step=0.0)],
+            ),
+        )
+        self.declare_parameter(
+            "realtime_priority",
+            FIFO_PRIORITY,
+            ParameterDescriptor(
+                description="realtime: SCHED_FIFO priority every thread of the node asks for "
+                "(0: none); where the OS does not grant it, normal priority and one warning",
+                integer_range=[IntegerRange(from_value=0, to_value=99, step=1)],
             ),
         )
         self.declare_parameter(
@@ -277,7 +286,11 @@ class PlantNode(Node):
         start_time = self.plant.time
         if self.mode == "realtime":
             # no collector pauses, SCHED_FIFO where granted (crane_leveling.realtime)
-            with RealtimeSection() as section:
+            with RealtimeSection(self.get_parameter("realtime_priority").value) as section:
+                if section.warning is not None:
+                    self.get_logger().warning(f"plant: {section.warning}")
+                else:
+                    self.get_logger().info(f"plant: {section.describe()}")
                 self.loop.run()
             extra = {"sched_fifo": section.fifo, "gc_disabled": True}
         else:
