@@ -168,6 +168,9 @@ def test_launch_file_configures_the_controller_from_the_params_file(monkeypatch)
     assert params_file.name == "ns1600a.params.yaml" and params_file.is_file()
     # The installed file is the shipped one (same values), and nothing else sets a value of it.
     assert load_params_file(params_file) == load_params_file(PARAMS_DIR / "ns1600a.params.yaml")
-    assert set(overrides) == {"leveling_enabled", "law", "use_sim_time"}
+    assert set(overrides) == {"leveling_enabled", "law", "use_sim_time", "realtime"}
+    # realtime (SCHED_FIFO where granted) exactly when the plant runs in realtime mode
+    (expression,) = overrides["realtime"].args
+    assert [getattr(p, "args", p) for p in expression] == ["'", ("mode",), "' == 'realtime'"]
     # The node keeps its own name, which the file's entry addresses in any namespace.
     assert "name" not in controller.kwargs

@@ -1,5 +1,6 @@
 """The node graph through real DDS: plant, controller and recorder as separate processes."""
 
+import json
 import re
 import time
 
@@ -166,6 +167,15 @@ def test_realtime_run_keeps_pace(tmp_path):
     sample_stamps = [ns_of_sample(m) for m in setpoints]
     assert set(sample_stamps) <= set(stamps) and len(set(sample_stamps)) == len(sample_stamps)
     assert all(stamp_ns(m) - s == ts_ns for m, s in zip(setpoints, sample_stamps))
+    # Both nodes of the control loop ran as realtime sections (SCHED_FIFO where granted,
+    # else one warning line each), the controller too although it runs under use_sim_time.
+    report = json.loads((out / "plant_report.json").read_text())
+    controller_log = (tmp_path / "realtime.logs" / "controller.log").read_text()
+    if report["sched_fifo"]:
+        assert "plant: realtime: SCHED_FIFO priority 10 on" in log
+        assert "realtime: SCHED_FIFO priority 10 on" in controller_log
+    else:
+        assert log.count("not granted") == 1 and controller_log.count("not granted") == 1
 
 
 @pytest.mark.graph

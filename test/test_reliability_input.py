@@ -358,6 +358,18 @@ PARAM_CASES = [
         "must be true or false",
     ),
     ("stuck-negative", {"stuck_samples": -1}, KEY + ".ros__parameters.stuck_samples", "must be in"),
+    (
+        "realtime-priority",
+        {"realtime_priority": 120},
+        KEY + ".ros__parameters.realtime_priority",
+        "must be in [0, 99]",
+    ),
+    (
+        "realtime-bool",
+        {"realtime": "on"},
+        KEY + ".ros__parameters.realtime",
+        "must be true or false",
+    ),
     ("list-for-mapping", [1, 2], KEY + ".ros__parameters", "must be a mapping (got list)"),
     ("missing", None, "<top>", "file not found"),
     ("syntax", "/**:\n  ros__parameters:\n    ts: [0.04\n", "<top>", "YAML syntax error"),

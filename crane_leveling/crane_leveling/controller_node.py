@@ -412,7 +412,8 @@ class LevelingController(Node):
         self.create_timer(0.01, self._expire_unpaired, clock=self._steady)
         self.get_logger().info(
             f"leveling controller: law {params.law}, ts {params.ts} s, "
-            f"h_g {params.h_g} m, enabled {params.enabled}"
+            f"h_g {params.h_g} m, enabled {params.enabled}, "
+            f"realtime {'on' if self.get_parameter('realtime').value else 'off'}"
         )
 
     # --- parameters ----------------------------------------------------------------------
