@@ -61,8 +61,12 @@ def test_every_thread_gets_sched_fifo_and_gets_its_policy_back():
         with RealtimeSection(priority=7) as section:
             assert section.fifo and section.warning is None
             assert section.threads == len(before) >= 2
+            # the thread that entered (the loop's) at 7, the others (the middleware's,
+            # here the waiter) one above, so that they preempt a loop that polls
+            me = threading.get_native_id()
             for tid in before:
-                assert policy_of(tid) == (os.SCHED_FIFO, 7), tid
+                assert policy_of(tid) == (os.SCHED_FIFO, 7 if tid == me else 8), tid
+            assert policy_of(waiter.thread.native_id) == (os.SCHED_FIFO, 8)
             # a thread started inside the section (the middleware starts some late)
             # inherits the policy from the thread that starts it
             late = Waiter()
@@ -70,7 +74,8 @@ def test_every_thread_gets_sched_fifo_and_gets_its_policy_back():
             assert late_tid is not None
             assert policy_of(late_tid) == (os.SCHED_FIFO, 7)
             late.stop()
-            assert "SCHED_FIFO priority 7" in section.describe()
+            assert "SCHED_FIFO priority 7 on" in section.describe()
+            assert "the others 8" in section.describe()
         for tid, policy in before.items():
             assert policy_of(tid) == policy, tid
     finally:

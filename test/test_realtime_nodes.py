@@ -121,10 +121,13 @@ def test_realtime_puts_every_thread_on_sched_fifo(start):
         pytest.skip("SCHED_FIFO is not granted here (the refusal is tested below)")
     controller = start({"use_sim_time": "true", "realtime": "true", "realtime_priority": "12"})
     line = controller.wait_for("realtime: SCHED_FIFO priority 12 on")
+    assert line.rstrip().endswith("the others 13), garbage collector frozen")
     threads = policies(controller.proc.pid)
     assert len(threads) > 5  # rclpy's and the DDS middleware's (receive, event, ...)
-    assert line.rstrip().endswith("garbage collector frozen")
-    assert set(threads.values()) == {(SCHED_FIFO, 12)}, threads
+    # the spinning (main) thread at 12, the middleware's one above
+    pid = controller.proc.pid
+    assert threads.pop(pid) == (SCHED_FIFO, 12)
+    assert set(threads.values()) == {(SCHED_FIFO, 13)}, threads
 
 
 def test_under_sim_time_realtime_is_off_by_default(start):

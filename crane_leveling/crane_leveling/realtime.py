@@ -7,6 +7,9 @@ they run on the wall clock. Under a competing load a SCHED_OTHER thread that wak
 for the CPU behind it for milliseconds; a SCHED_FIFO thread preempts it at once. The policy
 is set on every thread the process has when the section starts (rclpy's and the DDS
 middleware's: receive, event, discovery threads), and threads they start later inherit it.
+The other threads get one priority step above the thread that enters the section (the loop's):
+a loop that polls for its answer does not keep its own receive thread, woken on the same CPU,
+from delivering it.
 
 Granted to root, to a process with CAP_SYS_NICE, or to a user with an rtprio limit at least
 the priority asked (``ulimit -r``, /etc/security/limits.conf ``@realtime - rtprio 20``).
@@ -19,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
+import threading
 from collections.abc import Callable
 from types import TracebackType
 
@@ -32,7 +36,8 @@ SetScheduler = Callable[[int, int, "os.sched_param"], None]
 class RealtimeSection:
     """Context for a realtime loop: the garbage collector is frozen (everything allocated
     so far moved to the permanent generation) and disabled, and every thread of the process
-    asks for SCHED_FIFO at ``priority`` (0: do not ask); both undone on exit.
+    asks for SCHED_FIFO: the calling thread at ``priority`` (0: do not ask), the others one
+    step above (at most 99); both undone on exit.
 
     ``fifo``: whether the OS granted SCHED_FIFO (to every thread); ``warning``: when it was
     asked for and not granted, one line saying why and what runs instead (else None).
@@ -67,9 +72,11 @@ class RealtimeSection:
         if not hasattr(os, "SCHED_FIFO"):
             self.warning = "realtime: SCHED_FIFO is not available here; normal priority"
             return
-        param = os.sched_param(self.priority)
+        loop = threading.get_native_id()
+        helpers = os.sched_param(min(99, self.priority + 1))
         try:
             for tid in _thread_ids():
+                param = os.sched_param(self.priority) if tid in (0, loop) else helpers
                 try:
                     before = (
                         tid,
@@ -110,8 +117,8 @@ class RealtimeSection:
         """One line for the log: what the section got."""
         if self.fifo:
             return (
-                f"realtime: SCHED_FIFO priority {self.priority} on {self.threads} threads, "
-                "garbage collector frozen"
+                f"realtime: SCHED_FIFO priority {self.priority} on {self.threads} threads "
+                f"(the loop's; the others {min(99, self.priority + 1)}), garbage collector frozen"
             )
         return self.warning or "realtime: normal priority (not asked), garbage collector frozen"
 
