@@ -97,6 +97,7 @@ def test_bench_quick_prints_its_table_and_writes_json(tmp_path):
         "round trip per period",
         "period jitter",
         "sensor-to-setpoint latency",
+        "machine floor",
         "peak RSS",
         "bag size",
         "scaling: track",
@@ -109,4 +110,21 @@ def test_bench_quick_prints_its_table_and_writes_json(tmp_path):
     assert data["offline"]["paper_method"]["method"] == "scipy-RK45"
     assert set(data["lockstep"][0]["peak_rss_mb"]) == {"plant", "controller", "recorder"}
     assert data["realtime"]["realtime"]["periods"] > 0
+    assert data["realtime"]["machine_floor"]["wakeups"] > 0
     assert data["study"]["speedup"] > 0
+
+
+@pytest.mark.slow
+def test_bench_only_realtime_runs_that_section_alone(tmp_path):
+    out_json = tmp_path / "bench.json"
+    cmd = [sys.executable, "-m", "crane_sim.tools.bench", "--only", "realtime", "--quick"]
+    out = subprocess.run(
+        [*cmd, "--json", str(out_json)], capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "period jitter" in out.stdout and "machine floor" in out.stdout
+    data = json.loads(out_json.read_text())
+    assert set(data) == {"machine", "quick", "only", "realtime", "bench_wall_s", "table"}
+    assert data["realtime"]["realtime"]["periods"] > 0
+    floor = data["realtime"]["machine_floor"]
+    assert floor["wakeups"] > 0 and floor["lag_p50_ms"] <= floor["lag_p99_ms"]

@@ -447,6 +447,77 @@ class CoreLoad:
         self.proc.wait()
 
 
+#: the machine-floor probe: a thread at SCHED_FIFO 90 (where granted) with nothing to do but
+#: wake up every PERIOD s; on SIGTERM one JSON line of its wake-up lags
+_FLOOR_PROBE = """
+import gc, json, os, signal, sys, time
+gc.disable()
+try:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(90))
+    fifo = True
+except (OSError, AttributeError):
+    fifo = False
+period, lags, running = float(sys.argv[1]), [], [True]
+signal.signal(signal.SIGTERM, lambda *_: running.__setitem__(0, False))
+due = time.monotonic()
+while running[0]:
+    due += period
+    time.sleep(max(0.0, due - time.monotonic()))
+    lags.append(time.monotonic() - due)
+lags.sort()
+n = len(lags)
+print(json.dumps({"sched_fifo": fifo, "wakeups": n, "lag_p50_ms": 1e3 * lags[n // 2],
+    "lag_p99_ms": 1e3 * lags[min(n - 1, int(0.99 * n))], "lag_max_ms": 1e3 * lags[-1],
+    "late_1ms_pct": 100.0 * sum(x > 1e-3 for x in lags) / n}))
+"""
+
+
+class MachineFloor:
+    """What the machine itself grants a realtime thread while the block runs: a probe process
+    at SCHED_FIFO 90 (above the nodes' 10) that only wakes up every ``period`` s. Its wake-up
+    lag is the floor under the plant's period jitter: on a VM whose vCPUs the hypervisor
+    preempts (not always reported as steal time) no priority in the guest goes below it.
+    ``figures``: lag p50 / p99 / max (ms), share of wake-ups more than 1 ms late (%)."""
+
+    def __init__(self, period: float) -> None:
+        self.period = period
+        self.figures: dict[str, Any] = {}
+
+    def __enter__(self) -> MachineFloor:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", _FLOOR_PROBE, str(self.period)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.terminate()
+        out, _ = self.proc.communicate(timeout=30)
+        lines = out.strip().splitlines()
+        self.figures = json.loads(lines[-1]) if lines else {}
+
+
+def bench_realtime(directory: Path, quick: bool) -> dict[str, Any]:
+    """The realtime graph under a second process loading one core, with the machine floor
+    measured alongside (``machine_floor``)."""
+    from crane_sim.io.scenario import load_scenario
+
+    duration = 3.0 if quick else 60.0
+    path = write_scenario(directory, "realtime.yaml", repeats=1 if quick else 5)
+    # leveling off: with the law on, the closed loop diverges on tracks longer than the
+    # paper's (growing roll oscillation after ~20 s, see the notes); the controller
+    # still answers every sample (locked setpoints)
+    with CoreLoad(), MachineFloor(load_scenario(path).ts) as floor:
+        # HIL under load: a second process keeps one core busy
+        result = bench_graph(
+            path, directory, "realtime", "realtime", duration=duration, leveling=False
+        )
+    result["core_load"] = True
+    result["machine_floor"] = floor.figures
+    return result
+
+
 # -- table -----------------------------------------------------------------------------------
 def _fmt(value: float | None, spec: str = ".3g") -> str:
     if value is None:
@@ -703,17 +774,29 @@ def table(results: dict[str, Any]) -> str:
                 "period jitter p50 / p99 / max",
                 f"{r['jitter_p50_ms']:.2f} / {r['jitter_p99_ms']:.2f}"
                 f" / {r['jitter_max_ms']:.2f} ms",
-                "p99 2 ms",
+                f"p99 {TARGETS['realtime_jitter_p99_ms']:g} ms",
                 r["jitter_p99_ms"] <= TARGETS["realtime_jitter_p99_ms"],
             )
         )
+        floor = rt.get("machine_floor")
+        if floor:
+            rows.append(
+                (
+                    "realtime graph",
+                    "machine floor: idle FIFO-90 thread's wake-up lag p50 / p99 / max",
+                    f"{floor['lag_p50_ms']:.2f} / {floor['lag_p99_ms']:.2f}"
+                    f" / {floor['lag_max_ms']:.2f} ms ({floor['late_1ms_pct']:.1f} % > 1 ms)",
+                    "",
+                    None,
+                )
+            )
         rows.append(
             (
                 "realtime graph",
                 "sensor-to-setpoint latency p50 / p99 / max",
                 f"{r['latency_p50_ms']:.2f} / {r['latency_p99_ms']:.2f} / "
                 f"{r['latency_max_ms']:.2f} ms",
-                "p99 5 ms",
+                f"p99 {TARGETS['realtime_latency_p99_ms']:g} ms",
                 r["latency_p99_ms"] <= TARGETS["realtime_latency_p99_ms"],
             )
         )
@@ -872,20 +955,33 @@ def run(
             bench_graph(paper_path, tmp, "lockstep", f"lockstep{i}")
             for i in range(1 if quick else 3)
         ]
-        rt_duration = 3.0 if quick else 60.0
-        log(f"bench: realtime graph ({rt_duration:.0f} s) ...")
-        rt_path = write_scenario(tmp, "realtime.yaml", repeats=1 if quick else 5)
-        # leveling off: with the law on, the closed loop diverges on tracks longer than the
-        # paper's (growing roll oscillation after ~20 s, see the notes); the controller
-        # still answers every sample (locked setpoints)
-        with CoreLoad():  # HIL under load: a second process keeps one core busy
-            results["realtime"] = bench_graph(
-                rt_path, tmp, "realtime", "realtime", duration=rt_duration, leveling=False
-            )
-        results["realtime"]["core_load"] = True
+        log(f"bench: realtime graph ({3 if quick else 60} s) ...")
+        results["realtime"] = bench_realtime(tmp, quick)
         log("bench: scaling ...")
         results["track_length"] = bench_track_length(tmp, [1, 2] if quick else [1, 2, 4])
         results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, tmp)
+    results["bench_wall_s"] = time.perf_counter() - started
+    results["machine"]["load_average_end"] = os.getloadavg()
+    results["table"] = table(results)
+    if out_json is not None:
+        out_json.write_text(json.dumps(results, indent=2, default=float))
+    return results
+
+
+def run_realtime_only(
+    quick: bool, out_json: Path | None, log: Callable[[str], None] = print
+) -> dict[str, Any]:
+    """``--only realtime``: the realtime section of ``run`` alone (a HIL check on a bench
+    machine, without the minutes of the rest); bench.json then holds only that section."""
+    results: dict[str, Any] = {
+        "machine": {"cores": os.cpu_count(), "load_average_start": os.getloadavg()},
+        "quick": quick,
+        "only": "realtime",
+    }
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
+        log(f"bench: realtime graph ({3 if quick else 60} s) ...")
+        results["realtime"] = bench_realtime(Path(tmp_name), quick)
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -910,21 +1006,26 @@ def main(argv: list[str] | None = None) -> int:
         help="repetitions of the offline runs (default 5, quick 1)",
     )
     parser.add_argument("--json", default=str(REPO / "bench.json"), help="output file")
+    parser.add_argument(
+        "--only",
+        choices=["realtime"],
+        default=None,
+        help="run one section alone (realtime: the 60 s realtime graph under load)",
+    )
     args = parser.parse_args(argv)
     repeat = args.repeat or (1 if args.quick else 5)
-    results = run(
-        args.quick,
-        repeat,
-        Path(args.json),
-        log=lambda text: print(text, file=sys.stderr, flush=True),
-    )
+    log = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    if args.only == "realtime":
+        results = run_realtime_only(args.quick, Path(args.json), log)
+    else:
+        results = run(args.quick, repeat, Path(args.json), log=log)
     print(results["table"])
     machine = results["machine"]
     print(
         f"\n{results['bench_wall_s']:.0f} s; "
         f"load average {machine['load_average_start'][0]:.2f} "
         f"at start, {machine['load_average_end'][0]:.2f} at end "
-        f"({machine['cores']} cores); lockstep {len(results['lockstep'])} run(s), "
+        f"({machine['cores']} cores); lockstep {len(results.get('lockstep', []))} run(s), "
         f"realtime 1 run; written {args.json}"
     )
     return 0
