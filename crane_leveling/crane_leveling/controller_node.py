@@ -20,6 +20,11 @@ vehicle's (NS1600A). A vehicle's configuration is its params file,
 ``config/<vehicle>.params.yaml`` (params_file.py; ``--params-file``). They may change at
 runtime; ``leveling_enabled`` locks / unlocks from the next sample; a change of ``law`` or
 ``ts`` restarts the sample history.
+
+With ``realtime`` (default: on the wall clock; ``crane-sim run --mode realtime`` sets it) the
+node spins as a realtime section (``realtime.py``: garbage collector frozen, every thread,
+the middleware's too, SCHED_FIFO at ``realtime_priority`` where the OS grants it, else one
+warning line and normal priority).
 """
 
 from __future__ import annotations

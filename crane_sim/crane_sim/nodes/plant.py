@@ -12,7 +12,9 @@ Modes (parameter ``mode``):
   realtime: paced by the wall clock (one period every ts). A late setpoint is applied when
       it arrives, a missing one holds the last target; after ``lock_after_missed`` periods in
       a row without a setpoint the cylinder locks (said on /crane/plant_status); leveling
-      resumes when setpoints return.
+      resumes when setpoints return. The loop runs as a realtime section
+      (``crane_leveling.realtime``: garbage collector frozen, every thread SCHED_FIFO at
+      ``realtime_priority`` where the OS grants it, else one warning; docs/graph.md).
 The node exits (code 0) at the end of the track or the scenario's duration, with code 3 when a
 physical failure (overturning, a wheelset off the tread, integrator failure:
 ``crane_sim.sim.verdict``) ended the run early, code 1 when setpoints stopped coming. With the
