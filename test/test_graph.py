@@ -173,7 +173,8 @@ def test_realtime_run_keeps_pace(tmp_path):
     controller_log = (tmp_path / "realtime.logs" / "controller.log").read_text()
     if report["sched_fifo"]:
         assert "plant: realtime: SCHED_FIFO priority 10 on" in log
-        assert "realtime: SCHED_FIFO priority 10 on" in controller_log
+        # the controller one above the plant's loop, which polls while the setpoint is due
+        assert "realtime: SCHED_FIFO priority 11 on" in controller_log
     else:
         assert log.count("not granted") == 1 and controller_log.count("not granted") == 1
 

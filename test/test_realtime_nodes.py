@@ -148,7 +148,7 @@ def test_refused_sched_fifo_is_one_warning_and_the_node_runs_on(start):
         preexec = None
     controller = start({"realtime": "true"}, preexec)  # on the wall clock
     line = controller.wait_for("not granted")
-    assert "SCHED_FIFO priority 10 not granted" in line and "normal priority" in line
+    assert "SCHED_FIFO priority 11 not granted" in line and "normal priority" in line
     assert "WARN" in line
     time.sleep(0.5)
     assert controller.proc.poll() is None, controller.text()

@@ -58,7 +58,7 @@ from .law import LAWS, LevelingParams, Setpoint, make_law
 from .pairing import INCLINOMETER, LINKAGE, SensorPairing, SensorReading
 from .params_file import NODE_NAME, node_key_matches, params_json
 from .qos import contract_qos
-from .realtime import FIFO_PRIORITY
+from .realtime import CONTROLLER_PRIORITY
 from .stamps import ns_from_seconds, ns_of, sec_nanosec
 from .vehicle import read_vehicle_leveling
 
@@ -125,9 +125,10 @@ BOOL_PARAMS = ("leveling_enabled", "use_sim_time", "realtime")
 #: node-only integer parameters (not the law's), as INT_PARAMS
 NODE_INT_PARAMS: dict[str, tuple[int, str, tuple[int, int]]] = {
     "realtime_priority": (
-        FIFO_PRIORITY,
-        "SCHED_FIFO priority (1..99) every thread of the node asks for when realtime is on; "
-        "0: none (the garbage collector is still frozen). Read at start.",
+        CONTROLLER_PRIORITY,
+        "SCHED_FIFO priority (1..99) of the node's spinning thread when realtime is on (its "
+        "middleware threads one above); default one above the plant's loop. 0: none (the "
+        "garbage collector is still frozen). Read at start.",
         (0, 99),
     ),
 }

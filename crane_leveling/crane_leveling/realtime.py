@@ -26,9 +26,13 @@ import threading
 from collections.abc import Callable
 from types import TracebackType
 
-#: SCHED_FIFO priority asked for by default (1..99; 10: above every normal task, below the
-#: kernel's threaded IRQ handlers, which run at 50)
+#: SCHED_FIFO priority asked for by default, the plant's loop (1..99; 10: above every normal
+#: task, below the kernel's threaded IRQ handlers, which run at 50)
 FIFO_PRIORITY = 10
+#: the controller's default: one above the plant's loop, which polls (spins) while the
+#: setpoint is due, so that the callback that computes it is never queued behind that poll
+#: (SCHED_FIFO threads of equal priority do not preempt each other)
+CONTROLLER_PRIORITY = FIFO_PRIORITY + 1
 
 SetScheduler = Callable[[int, int, "os.sched_param"], None]
 
