@@ -22,8 +22,8 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   Both graph runs: the plant's figures from ``<bag>/plant_report.json`` (written by
   ``crane-sim run``), wall time including start-up measured here.
 * peak RSS (VmHWM) of every node process, polled from /proc while it runs.
-* scaling: offline time against track length; ``crane-sim study`` of N speed variants
-  with 1 worker and with one worker per core, with its serial parts (cluster start and
+* scaling: offline time against track length; ``crane-sim study`` of 24 variants (6 speeds
+  x leveling on/off x empty/64 t) with 1 worker and with one worker per core, with its serial parts (cluster start and
   close) and the variants' phase alone (``--section study`` runs this section alone).
 
 Each benchmark is a function returning its figures (a dict, the bench.json section). Those
@@ -406,13 +406,14 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
         else write_scenario(directory, "study_scenario.yaml", duration=duration)
     )
     study_file = directory / "study.yaml"
-    study_file.write_text(
-        yaml.safe_dump(
-            {"scenario": path.name, "vary": {"speed_kmh": [30.0 + 5 * i for i in range(n)]}}
-        ),
-        encoding="utf-8",
-    )
+    # n = 24: an envelope's shape (6 speeds x leveling on/off x empty/64 t): a study big enough
+    # that the cluster's start and close (about 1 s, serial) do not hide its throughput
+    vary: dict[str, list[Any]] = {"speed_kmh": [30.0 + 5 * i for i in range(min(n, 6))]}
+    if n >= 24:
+        vary.update({"leveling.enabled": [True, False], "load.mass": [0.0, 64000.0]})
+    study_file.write_text(yaml.safe_dump({"scenario": path.name, "vary": vary}), encoding="utf-8")
     study = load_study(study_file)
+    n = len(study.variants)
     cores = os.cpu_count() or 1
     machine = machine_parallel_speedup(min(2, cores))
     runs = {}
@@ -926,7 +927,7 @@ def run(
         results["realtime"]["core_load"] = True
         log("bench: scaling ...")
         results["track_length"] = bench_track_length(tmp, [1, 2] if quick else [1, 2, 4])
-        results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, tmp)
+        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, tmp)
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -984,7 +985,7 @@ def _study_section(quick: bool, out_json: str | None) -> int:
     """``--section study``: bench_study alone (as ``run`` calls it), its table rows."""
     results: dict[str, Any] = {"machine": {"load_average_start": os.getloadavg()}}
     with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
-        results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, Path(tmp_name))
+        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, Path(tmp_name))
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
     if out_json is not None:
