@@ -8,20 +8,25 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   separately), real-time factor, RHS evaluations, integrator steps; the same run with the
   paper's method (scipy ``solve_ivp`` RK45, rtol 1e-3, atol 1e-4, on the same model) and
   errors of both against a tight-tolerance reference run (built-in Dormand-Prince, rtol
-  1e-10, atol 1e-12): max |d chassis roll| and max |d driving-wheel spring force|.
-  Median of ``--repeat`` runs (default 5).
+  1e-10, atol 1e-12): max |d chassis roll| and max |d driving-wheel spring force|. These
+  integrator comparisons run the paper scenario with the paper's pure-rolling kinematics
+  (its precomputed trajectory); the shipped paper vehicle's creep contact is the "other
+  contact model" rows. Median of ``--repeat`` runs (default 5).
 * offline with bag: ``run_offline`` (what ``crane-sim run --mode offline`` does) in a child
   process: in-loop wall time, bag size and write rate, peak RSS of the process.
 * lockstep graph: plant, controller and recorder over DDS; real-time factor of the loop and
   per-period round trip (sensor publication to setpoint receipt in the plant) p50/p99.
 * realtime graph: 60 s scenario (the paper track's sequence repeated) paced by the wall
-  clock; period-start jitter (lag behind the due time) and sensor-to-setpoint latency
-  p50/p99/max, missed periods.
+  clock, under a second process loading one core; period-start jitter (lag behind the due
+  time) and sensor-to-setpoint latency p50/p99/max, missed periods; beside it the machine
+  floor (an idle SCHED_FIFO-90 probe's wake-up lag; ``--section realtime`` runs this alone).
   Both graph runs: the plant's figures from ``<bag>/plant_report.json`` (written by
   ``crane-sim run``), wall time including start-up measured here.
 * peak RSS (VmHWM) of every node process, polled from /proc while it runs.
-* scaling: offline time against track length; ``crane-sim study`` of N speed variants
-  with 1 worker and with one worker per core.
+* scaling: offline time against track length; ``crane-sim study`` of 24 variants (6 speeds
+  x leveling on/off x empty/64 t) with 1 worker and with one worker per core, with its
+  serial parts (cluster start and close) and the variants' phase alone (``--section study``
+  runs this section alone).
 
 Each benchmark is a function returning its figures (a dict, the bench.json section). Those
 that need a fresh process (start-up, cold code generation, offline with bag) run as
@@ -389,7 +394,8 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
     """``crane-sim study`` of ``n`` speed variants on an embedded cluster of 1 and of 2
     workers (wall s, speed-up), the per-variant overhead (study wall with 1 worker per
     variant minus the variant run in this process, warm) and the machine's own parallel
-    speed-up now (the ceiling)."""
+    speed-up now (the ceiling); then the serial parts (cluster start, close) and the
+    variants' phase alone (submit to last result): its speed-up and overhead per variant."""
     import shutil
 
     from crane_sim.study.engine import run_study
@@ -402,26 +408,29 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
         else write_scenario(directory, "study_scenario.yaml", duration=duration)
     )
     study_file = directory / "study.yaml"
-    study_file.write_text(
-        yaml.safe_dump(
-            {"scenario": path.name, "vary": {"speed_kmh": [30.0 + 5 * i for i in range(n)]}}
-        ),
-        encoding="utf-8",
-    )
+    # n = 24: an envelope's shape (6 speeds x leveling on/off x empty/64 t): a study big enough
+    # that the cluster's start and close (about 1 s, serial) do not hide its throughput
+    vary: dict[str, list[Any]] = {"speed_kmh": [30.0 + 5 * i for i in range(min(n, 6))]}
+    if n >= 24:
+        vary.update({"leveling.enabled": [True, False], "load.mass": [0.0, 64000.0]})
+    study_file.write_text(yaml.safe_dump({"scenario": path.name, "vary": vary}), encoding="utf-8")
     study = load_study(study_file)
+    n = len(study.variants)
     cores = os.cpu_count() or 1
     machine = machine_parallel_speedup(min(2, cores))
-    walls = {}
+    runs = {}
     for workers in (1, 2):
         out = directory / f"study{workers}"
         shutil.rmtree(out, ignore_errors=True)
-        walls[workers] = run_study(study, out, workers=workers).wall_s
+        runs[workers] = run_study(study, out, workers=workers)
+    walls = {workers: run.wall_s for workers, run in runs.items()}
     variant = study.variants[0]
     run_variant(variant.scenario, str(variant.scenario_path))  # warm (code generation)
     start = time.perf_counter()
     for v in study.variants:
         run_variant(v.scenario, str(v.scenario_path))
     in_process = (time.perf_counter() - start) / n
+    one, two = runs[1], runs[2]
     return {
         "variants": n,
         "cores": cores,
@@ -431,6 +440,14 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
         "speedup": walls[1] / walls[2],
         "variant_in_process_s": in_process,
         "overhead_per_variant_s": walls[1] / n - in_process,
+        # the serial parts (cluster start, close) and the variants' phase alone: its speed-up
+        # and its overhead per variant over the variant run in this process
+        "cluster_start_s": [one.startup_s, two.startup_s],
+        "cluster_close_s": [one.close_s, two.close_s],
+        "tasks_one_worker_s": one.tasks_s,
+        "tasks_two_workers_s": two.tasks_s,
+        "tasks_speedup": one.tasks_s / two.tasks_s if two.tasks_s > 0 else float("nan"),
+        "task_overhead_per_variant_s": one.tasks_s / n - in_process,
     }
 
 
@@ -843,6 +860,28 @@ def table(results: dict[str, Any]) -> str:
                 None,
             )
         )
+        if "tasks_speedup" in sw:
+            start1, start2 = sw["cluster_start_s"]
+            close1, close2 = sw["cluster_close_s"]
+            rows.append(
+                (
+                    "scaling: study",
+                    "serial parts: cluster start / close (1 / 2 workers)",
+                    f"{start1:.2f} / {start2:.2f} s, {close1:.2f} / {close2:.2f} s",
+                    "",
+                    None,
+                )
+            )
+            rows.append(
+                (
+                    "scaling: study",
+                    "variants' phase alone: 1 / 2 workers, overhead per variant",
+                    f"{sw['tasks_one_worker_s']:.2f} / {sw['tasks_two_workers_s']:.2f} s, "
+                    f"{sw['tasks_speedup']:.2f}x, {sw['task_overhead_per_variant_s']:.2f} s",
+                    "",
+                    None,
+                )
+            )
         rows.append(
             (
                 "scaling: study",
@@ -964,7 +1003,7 @@ def run(
         results["realtime"] = bench_realtime(tmp, quick)
         log("bench: scaling ...")
         results["track_length"] = bench_track_length(tmp, [1, 2] if quick else [1, 2, 4])
-        results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, tmp)
+        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, tmp)
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -976,12 +1015,12 @@ def run(
 def run_realtime_only(
     quick: bool, out_json: Path | None, log: Callable[[str], None] = print
 ) -> dict[str, Any]:
-    """``--only realtime``: the realtime section of ``run`` alone (a HIL check on a bench
-    machine, without the minutes of the rest); bench.json then holds only that section."""
+    """``--section realtime``: the realtime section of ``run`` alone (a HIL check on a bench
+    machine, without the minutes of the rest); its JSON holds only that section."""
     results: dict[str, Any] = {
         "machine": {"cores": os.cpu_count(), "load_average_start": os.getloadavg()},
         "quick": quick,
-        "only": "realtime",
+        "section": "realtime",
     }
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
@@ -1012,16 +1051,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--json", default=str(REPO / "bench.json"), help="output file")
     parser.add_argument(
-        "--only",
-        choices=["realtime"],
-        default=None,
-        help="run one section alone (realtime: the 60 s realtime graph under load)",
+        "--section",
+        choices=("all", "study", "realtime"),
+        default="all",
+        help="run one section alone (study: the Dask study throughput; realtime: the 60 s "
+        "realtime graph under load with the machine floor; the table then has only its "
+        "rows, and --json is written only when given explicitly)",
     )
     args = parser.parse_args(argv)
+    explicit_json = args.json if "--json" in (argv or sys.argv) else None
+    if args.section == "study":
+        return _study_section(args.quick, explicit_json)
     repeat = args.repeat or (1 if args.quick else 5)
     log = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
-    if args.only == "realtime":
-        results = run_realtime_only(args.quick, Path(args.json), log)
+    if args.section == "realtime":
+        out = Path(explicit_json) if explicit_json else None
+        results = run_realtime_only(args.quick, out, log)
     else:
         results = run(args.quick, repeat, Path(args.json), log=log)
     print(results["table"])
@@ -1031,7 +1076,25 @@ def main(argv: list[str] | None = None) -> int:
         f"load average {machine['load_average_start'][0]:.2f} "
         f"at start, {machine['load_average_end'][0]:.2f} at end "
         f"({machine['cores']} cores); lockstep {len(results.get('lockstep', []))} run(s), "
-        f"realtime 1 run; written {args.json}"
+        f"realtime 1 run; written {args.json if args.section == 'all' else explicit_json}"
+    )
+    return 0
+
+
+def _study_section(quick: bool, out_json: str | None) -> int:
+    """``--section study``: bench_study alone (as ``run`` calls it), its table rows."""
+    results: dict[str, Any] = {"machine": {"load_average_start": os.getloadavg()}}
+    with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
+        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, Path(tmp_name))
+    results["machine"]["load_average_end"] = os.getloadavg()
+    results["table"] = table(results)
+    if out_json is not None:
+        Path(out_json).write_text(json.dumps(results, indent=2, default=float))
+    print(results["table"])
+    load = results["machine"]
+    print(
+        f"\nload average {load['load_average_start'][0]:.2f} at start, "
+        f"{load['load_average_end'][0]:.2f} at end"
     )
     return 0
 
