@@ -23,8 +23,9 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   ``crane-sim run``), wall time including start-up measured here.
 * peak RSS (VmHWM) of every node process, polled from /proc while it runs.
 * scaling: offline time against track length; ``crane-sim study`` of 24 variants (6 speeds
-  x leveling on/off x empty/64 t) with 1 worker and with one worker per core, with its serial parts (cluster start and
-  close) and the variants' phase alone (``--section study`` runs this section alone).
+  x leveling on/off x empty/64 t) with 1 worker and with one worker per core, with its
+  serial parts (cluster start and close) and the variants' phase alone (``--section study``
+  runs this section alone).
 
 Each benchmark is a function returning its figures (a dict, the bench.json section). Those
 that need a fresh process (start-up, cold code generation, offline with bag) run as
