@@ -17,14 +17,16 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
 * lockstep graph: plant, controller and recorder over DDS; real-time factor of the loop and
   per-period round trip (sensor publication to setpoint receipt in the plant) p50/p99.
 * realtime graph: 60 s scenario (the paper track's sequence repeated) paced by the wall
-  clock; period-start jitter (lag behind the due time) and sensor-to-setpoint latency
-  p50/p99/max, missed periods.
+  clock, under a second process loading one core; period-start jitter (lag behind the due
+  time) and sensor-to-setpoint latency p50/p99/max, missed periods; beside it the machine
+  floor (an idle SCHED_FIFO-90 probe's wake-up lag; ``--section realtime`` runs this alone).
   Both graph runs: the plant's figures from ``<bag>/plant_report.json`` (written by
   ``crane-sim run``), wall time including start-up measured here.
 * peak RSS (VmHWM) of every node process, polled from /proc while it runs.
-* scaling: offline time against track length; ``crane-sim study`` of N speed variants
-  with 1 worker and with one worker per core, with its serial parts (cluster start and
-  close) and the variants' phase alone (``--section study`` runs this section alone).
+* scaling: offline time against track length; ``crane-sim study`` of 24 variants (6 speeds
+  x leveling on/off x empty/64 t) with 1 worker and with one worker per core, with its
+  serial parts (cluster start and close) and the variants' phase alone (``--section study``
+  runs this section alone).
 
 Each benchmark is a function returning its figures (a dict, the bench.json section). Those
 that need a fresh process (start-up, cold code generation, offline with bag) run as
@@ -406,13 +408,14 @@ def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, An
         else write_scenario(directory, "study_scenario.yaml", duration=duration)
     )
     study_file = directory / "study.yaml"
-    study_file.write_text(
-        yaml.safe_dump(
-            {"scenario": path.name, "vary": {"speed_kmh": [30.0 + 5 * i for i in range(n)]}}
-        ),
-        encoding="utf-8",
-    )
+    # n = 24: an envelope's shape (6 speeds x leveling on/off x empty/64 t): a study big enough
+    # that the cluster's start and close (about 1 s, serial) do not hide its throughput
+    vary: dict[str, list[Any]] = {"speed_kmh": [30.0 + 5 * i for i in range(min(n, 6))]}
+    if n >= 24:
+        vary.update({"leveling.enabled": [True, False], "load.mass": [0.0, 64000.0]})
+    study_file.write_text(yaml.safe_dump({"scenario": path.name, "vary": vary}), encoding="utf-8")
     study = load_study(study_file)
+    n = len(study.variants)
     cores = os.cpu_count() or 1
     machine = machine_parallel_speedup(min(2, cores))
     runs = {}
@@ -459,6 +462,77 @@ class CoreLoad:
     def __exit__(self, *exc: object) -> None:
         self.proc.kill()
         self.proc.wait()
+
+
+#: the machine-floor probe: a thread at SCHED_FIFO 90 (where granted) with nothing to do but
+#: wake up every PERIOD s; on SIGTERM one JSON line of its wake-up lags
+_FLOOR_PROBE = """
+import gc, json, os, signal, sys, time
+gc.disable()
+try:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(90))
+    fifo = True
+except (OSError, AttributeError):
+    fifo = False
+period, lags, running = float(sys.argv[1]), [], [True]
+signal.signal(signal.SIGTERM, lambda *_: running.__setitem__(0, False))
+due = time.monotonic()
+while running[0]:
+    due += period
+    time.sleep(max(0.0, due - time.monotonic()))
+    lags.append(time.monotonic() - due)
+lags.sort()
+n = len(lags)
+print(json.dumps({"sched_fifo": fifo, "wakeups": n, "lag_p50_ms": 1e3 * lags[n // 2],
+    "lag_p99_ms": 1e3 * lags[min(n - 1, int(0.99 * n))], "lag_max_ms": 1e3 * lags[-1],
+    "late_1ms_pct": 100.0 * sum(x > 1e-3 for x in lags) / n}))
+"""
+
+
+class MachineFloor:
+    """What the machine itself grants a realtime thread while the block runs: a probe process
+    at SCHED_FIFO 90 (above the nodes' 10) that only wakes up every ``period`` s. Its wake-up
+    lag is the floor under the plant's period jitter: on a VM whose vCPUs the hypervisor
+    preempts (not always reported as steal time) no priority in the guest goes below it.
+    ``figures``: lag p50 / p99 / max (ms), share of wake-ups more than 1 ms late (%)."""
+
+    def __init__(self, period: float) -> None:
+        self.period = period
+        self.figures: dict[str, Any] = {}
+
+    def __enter__(self) -> MachineFloor:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", _FLOOR_PROBE, str(self.period)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.proc.terminate()
+        out, _ = self.proc.communicate(timeout=30)
+        lines = out.strip().splitlines()
+        self.figures = json.loads(lines[-1]) if lines else {}
+
+
+def bench_realtime(directory: Path, quick: bool) -> dict[str, Any]:
+    """The realtime graph under a second process loading one core, with the machine floor
+    measured alongside (``machine_floor``)."""
+    from crane_sim.io.scenario import load_scenario
+
+    duration = 3.0 if quick else 60.0
+    path = write_scenario(directory, "realtime.yaml", repeats=1 if quick else 5)
+    # leveling off: with the law on, the closed loop diverges on tracks longer than the
+    # paper's (growing roll oscillation after ~20 s, see the notes); the controller
+    # still answers every sample (locked setpoints)
+    with CoreLoad(), MachineFloor(load_scenario(path).ts) as floor:
+        # HIL under load: a second process keeps one core busy
+        result = bench_graph(
+            path, directory, "realtime", "realtime", duration=duration, leveling=False
+        )
+    result["core_load"] = True
+    result["machine_floor"] = floor.figures
+    return result
 
 
 # -- table -----------------------------------------------------------------------------------
@@ -717,17 +791,29 @@ def table(results: dict[str, Any]) -> str:
                 "period jitter p50 / p99 / max",
                 f"{r['jitter_p50_ms']:.2f} / {r['jitter_p99_ms']:.2f}"
                 f" / {r['jitter_max_ms']:.2f} ms",
-                "p99 2 ms",
+                f"p99 {TARGETS['realtime_jitter_p99_ms']:g} ms",
                 r["jitter_p99_ms"] <= TARGETS["realtime_jitter_p99_ms"],
             )
         )
+        floor = rt.get("machine_floor")
+        if floor:
+            rows.append(
+                (
+                    "realtime graph",
+                    "machine floor: idle FIFO-90 thread's wake-up lag p50 / p99 / max",
+                    f"{floor['lag_p50_ms']:.2f} / {floor['lag_p99_ms']:.2f}"
+                    f" / {floor['lag_max_ms']:.2f} ms ({floor['late_1ms_pct']:.1f} % > 1 ms)",
+                    "",
+                    None,
+                )
+            )
         rows.append(
             (
                 "realtime graph",
                 "sensor-to-setpoint latency p50 / p99 / max",
                 f"{r['latency_p50_ms']:.2f} / {r['latency_p99_ms']:.2f} / "
                 f"{r['latency_max_ms']:.2f} ms",
-                "p99 5 ms",
+                f"p99 {TARGETS['realtime_latency_p99_ms']:g} ms",
                 r["latency_p99_ms"] <= TARGETS["realtime_latency_p99_ms"],
             )
         )
@@ -913,20 +999,33 @@ def run(
             bench_graph(paper_path, tmp, "lockstep", f"lockstep{i}")
             for i in range(1 if quick else 3)
         ]
-        rt_duration = 3.0 if quick else 60.0
-        log(f"bench: realtime graph ({rt_duration:.0f} s) ...")
-        rt_path = write_scenario(tmp, "realtime.yaml", repeats=1 if quick else 5)
-        # leveling off: with the law on, the closed loop diverges on tracks longer than the
-        # paper's (growing roll oscillation after ~20 s, see the notes); the controller
-        # still answers every sample (locked setpoints)
-        with CoreLoad():  # HIL under load: a second process keeps one core busy
-            results["realtime"] = bench_graph(
-                rt_path, tmp, "realtime", "realtime", duration=rt_duration, leveling=False
-            )
-        results["realtime"]["core_load"] = True
+        log(f"bench: realtime graph ({3 if quick else 60} s) ...")
+        results["realtime"] = bench_realtime(tmp, quick)
         log("bench: scaling ...")
         results["track_length"] = bench_track_length(tmp, [1, 2] if quick else [1, 2, 4])
-        results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, tmp)
+        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, tmp)
+    results["bench_wall_s"] = time.perf_counter() - started
+    results["machine"]["load_average_end"] = os.getloadavg()
+    results["table"] = table(results)
+    if out_json is not None:
+        out_json.write_text(json.dumps(results, indent=2, default=float))
+    return results
+
+
+def run_realtime_only(
+    quick: bool, out_json: Path | None, log: Callable[[str], None] = print
+) -> dict[str, Any]:
+    """``--section realtime``: the realtime section of ``run`` alone (a HIL check on a bench
+    machine, without the minutes of the rest); its JSON holds only that section."""
+    results: dict[str, Any] = {
+        "machine": {"cores": os.cpu_count(), "load_average_start": os.getloadavg()},
+        "quick": quick,
+        "section": "realtime",
+    }
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
+        log(f"bench: realtime graph ({3 if quick else 60} s) ...")
+        results["realtime"] = bench_realtime(Path(tmp_name), quick)
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -953,29 +1052,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", default=str(REPO / "bench.json"), help="output file")
     parser.add_argument(
         "--section",
-        choices=("all", "study"),
+        choices=("all", "study", "realtime"),
         default="all",
-        help="run one section alone (study: the Dask study throughput; the table then has "
-        "only its rows, and --json is written only when given explicitly)",
+        help="run one section alone (study: the Dask study throughput; realtime: the 60 s "
+        "realtime graph under load with the machine floor; the table then has only its "
+        "rows, and --json is written only when given explicitly)",
     )
     args = parser.parse_args(argv)
+    explicit_json = args.json if "--json" in (argv or sys.argv) else None
     if args.section == "study":
-        return _study_section(args.quick, args.json if "--json" in (argv or sys.argv) else None)
+        return _study_section(args.quick, explicit_json)
     repeat = args.repeat or (1 if args.quick else 5)
-    results = run(
-        args.quick,
-        repeat,
-        Path(args.json),
-        log=lambda text: print(text, file=sys.stderr, flush=True),
-    )
+    log = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    if args.section == "realtime":
+        out = Path(explicit_json) if explicit_json else None
+        results = run_realtime_only(args.quick, out, log)
+    else:
+        results = run(args.quick, repeat, Path(args.json), log=log)
     print(results["table"])
     machine = results["machine"]
     print(
         f"\n{results['bench_wall_s']:.0f} s; "
         f"load average {machine['load_average_start'][0]:.2f} "
         f"at start, {machine['load_average_end'][0]:.2f} at end "
-        f"({machine['cores']} cores); lockstep {len(results['lockstep'])} run(s), "
-        f"realtime 1 run; written {args.json}"
+        f"({machine['cores']} cores); lockstep {len(results.get('lockstep', []))} run(s), "
+        f"realtime 1 run; written {args.json if args.section == 'all' else explicit_json}"
     )
     return 0
 
@@ -984,7 +1085,7 @@ def _study_section(quick: bool, out_json: str | None) -> int:
     """``--section study``: bench_study alone (as ``run`` calls it), its table rows."""
     results: dict[str, Any] = {"machine": {"load_average_start": os.getloadavg()}}
     with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
-        results["study"] = bench_study(2 if quick else 6, 1.0 if quick else None, Path(tmp_name))
+        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, Path(tmp_name))
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
     if out_json is not None:
