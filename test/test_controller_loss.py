@@ -20,6 +20,9 @@ from crane_sim.sim.loop import leveling_params
 pytestmark = pytest.mark.graph
 
 LOCK_AFTER = 4
+#: s simulated (realtime: wall too); the restarted controller gets 8.5 s to start and answer,
+#: which a loaded 2-core machine needs (with 3.5 s it sometimes never answered in time)
+DURATION = 12.0
 
 
 def ns(stamp) -> int:
@@ -27,7 +30,7 @@ def ns(stamp) -> int:
 
 
 def test_plant_locks_on_controller_loss_and_resumes(tmp_path):
-    scenario = short_scenario(tmp_path, duration=7.0, track=CURVE_TRACK)
+    scenario = short_scenario(tmp_path, duration=DURATION, track=CURVE_TRACK)
     params = leveling_params(load_scenario(scenario), True, "paper")
     controller_params = {
         "ts": params.ts,
@@ -114,7 +117,7 @@ def test_plant_locks_on_controller_loss_and_resumes(tmp_path):
     states = [m for _, m in bag["/crane/state"]]
     stamps = [ns(m.header.stamp) for m in states]
     assert all(b - a == ts_ns for a, b in itertools.pairwise(stamps)), "kept simulating, no gap"
-    assert len(states) == round(7.0 / params.ts) + 1
+    assert len(states) == round(DURATION / params.ts) + 1
     setpoint_samples = sorted(ns(m.sample_stamp) for _, m in bag["/crane/cylinder_setpoint"])
     gaps = sorted(((b - a, a, b) for a, b in itertools.pairwise(setpoint_samples)), reverse=True)
     # Sim-time stamps and counts only: how late the graph answers on a loaded machine (and so
