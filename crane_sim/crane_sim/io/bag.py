@@ -7,19 +7,16 @@ have the same layout. Chunks are flushed to the OS as soon as they close, so aft
 kill everything up to the last complete chunk is on disk (``crane-sim bag repair`` rebuilds
 the index and metadata.yaml from it).
 
-:class:`BagWriter` writes the MCAP file and metadata.yaml itself, record for record what
-``rosbags.rosbag2.Writer`` (version 9, storage mcap, no compression) writes (test_bag checks
-the files byte for byte), without importing ``rosbags.rosbag2`` and ruamel.yaml and without
-dumping YAML per topic (about 0.2 s of a run). Reading goes through ``rosbags``.
+:class:`BagWriter` writes the MCAP file through the ``mcap`` package's writer (as rosbag2's
+mcap storage plugin lays it out) and metadata.yaml itself (rosbag2 metadata version 9) once at
+close. Reading goes through ``rosbags``; a killed bag is salvaged with ``mcap``'s stream reader
+and rebuilt with ``rosbags``' writer.
 """
 
 from __future__ import annotations
 
-import re
 import shutil
-import struct
 from collections.abc import Iterable, Iterator
-from io import BytesIO
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -76,42 +73,33 @@ def offered_qos(spec: TopicSpec) -> Qos:
 
 
 LIBRARY = "crane_sim"
-"""the MCAP header's library field of the bags we write."""
-_MCAP_MAGIC = b"\x89MCAP\x30\r\n"
-_MESSAGE = struct.Struct("<BQHIQQ")
-_ROSBAGS_CHUNK_LIMIT = 2**20
-"""bytes after which rosbags' writer closes a chunk (ours closes earlier, ``chunk_bytes``)."""
+"""who wrote the bag: the MCAP header's library field is ``crane_sim; mcap-python/<version>``."""
+ROS_DISTRO = "kilted"
+"""metadata.yaml's ros_distro: the distribution whose message definitions we record."""
 
 
-def _u16(value: int) -> bytes:
-    return value.to_bytes(2, "little")
+class _FlushingFile:
+    """A binary file handed to the MCAP writer: every write goes to the OS at once.
 
+    The writer writes whole records (a closed chunk in one write, then its message index),
+    so after a hard kill every chunk it has closed is on disk."""
 
-def _u32(value: int) -> bytes:
-    return value.to_bytes(4, "little")
+    def __init__(self, path: Path):
+        self._file = path.open("xb")
 
+    def write(self, data: bytes) -> int:
+        n = self._file.write(data)
+        self._file.flush()
+        return n
 
-def _u64(value: int) -> bytes:
-    return value.to_bytes(8, "little")
+    def tell(self) -> int:
+        return self._file.tell()
 
+    def flush(self) -> None:
+        self._file.flush()
 
-def _str(text: str) -> bytes:
-    data = text.encode()
-    return _u32(len(data)) + data
-
-
-def _record(op: int, body: bytes) -> bytes:
-    return bytes((op,)) + _u64(len(body)) + body
-
-
-class _Chunk:
-    """The pending MCAP chunk: its records, time range and message index."""
-
-    def __init__(self) -> None:
-        self.bio = BytesIO()
-        self.start = 2**63 - 1
-        self.end = 0
-        self.index: dict[int, list[tuple[int, int]]] = {}
+    def close(self) -> None:
+        self._file.close()
 
 
 class BagWriter:
@@ -120,12 +108,19 @@ class BagWriter:
     ``write(topic, stamp_ns, raw_cdr)``; topics are registered on first use from
     :mod:`crane_sim.io.topics` (or explicitly with :meth:`add_topic`). Call :meth:`close`
     (or use as a context manager) to write the MCAP summary and metadata.yaml.
+
+    The MCAP file is written by the ``mcap`` package's writer as rosbag2's mcap storage
+    plugin writes it: profile ``ros2``, schemas ``ros2msg``, messages ``cdr``, channel
+    metadata ``offered_qos_profiles`` and ``topic_type_hash``, a ``rosbag2`` metadata record
+    with the serialized bag metadata, chunked (``chunk_bytes``), uncompressed, indexed.
     """
 
     VERSION = 9
     """rosbag2 metadata version."""
 
     def __init__(self, path: str | Path, chunk_bytes: int = CHUNK_BYTES, library: str = LIBRARY):
+        from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"{self.path}: output bag already exists (refusing to overwrite)")
@@ -137,18 +132,14 @@ class BagWriter:
                 f"{self.path}: output bag already exists (refusing to overwrite)"
             ) from None
         self.mcap_path = self.path / f"{self.path.name}.mcap"
-        self._file = self.mcap_path.open("xb")
-        self._file.write(_MCAP_MAGIC + _record(0x01, _str("ros2") + _str(library)))
+        self._file = _FlushingFile(self.mcap_path)
+        self._mcap = Writer(self._file, chunk_size=chunk_bytes, compression=CompressionType.NONE)
+        self._mcap.start(profile="ros2", library=f"{library}; {LIBRARY_IDENTIFIER}")
         self._schemas: dict[str, int] = {}  # msgtype -> schema id
-        self._schema_records: list[bytes] = []
-        self._channel_records: list[bytes] = []
-        self._chunk_indexes: list[bytes] = []
-        self._chunk = _Chunk()
         self._connections: dict[str, int] = {}  # topic -> channel id
         self._topics: list[tuple[str, str, list[Qos], str]] = []  # topic, type, qos, hash
         self._counts_by_id: dict[int, int] = {}
         self.counts: dict[str, int] = {}
-        self._chunk_bytes = chunk_bytes
         self._min_stamp = 2**63 - 1
         self._max_stamp = 0
         self._closed = False
@@ -168,24 +159,17 @@ class BagWriter:
                 typestore().hash_rihs01(msgtype),
             )
         profiles = [qos] if qos else []
-        channel_id = len(self._topics) + 1
-        if msgtype not in self._schemas:
-            self._schemas[msgtype] = schema_id = len(self._schemas) + 1
-            record = _record(0x03, _u16(schema_id) + _str(msgtype) + _str("ros2msg") + _str(msgdef))
-            self._schema_records.append(record)
-            self._chunk.bio.write(record)
-        metadata = _str("offered_qos_profiles") + _str(_qos_yaml(profiles))
-        record = _record(
-            0x04,
-            _u16(channel_id)
-            + _u16(self._schemas[msgtype])
-            + _str(topic)
-            + _str("cdr")
-            + _u32(len(metadata))
-            + metadata,
+        schema_id = self._schemas.get(msgtype)
+        if schema_id is None:
+            schema_id = self._schemas[msgtype] = self._mcap.register_schema(
+                name=msgtype, encoding="ros2msg", data=msgdef.encode()
+            )
+        channel_id = self._mcap.register_channel(
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=schema_id,
+            metadata={"offered_qos_profiles": _qos_yaml(profiles), "topic_type_hash": rihs01},
         )
-        self._channel_records.append(record)
-        self._chunk.bio.write(record)
         self._topics.append((topic, msgtype, profiles, rihs01))
         self._connections[topic] = channel_id
         self._counts_by_id[channel_id] = 0
@@ -199,8 +183,6 @@ class BagWriter:
                 raise BagError(f"{self.path}: topic {topic} has no known type; add_topic() first")
             self.add_topic(topic, spec.msgtype)
             channel_id = self._connections[topic]
-        if not isinstance(raw, bytes):
-            raw = bytes(raw)
         stamp = int(stamp_ns)
         if stamp < self._min_stamp:
             self._min_stamp = stamp
@@ -208,83 +190,30 @@ class BagWriter:
             self._max_stamp = stamp
         self._counts_by_id[channel_id] += 1
         self.counts[topic] += 1
-        chunk = self._chunk
-        if stamp < chunk.start:
-            chunk.start = stamp
-        if stamp > chunk.end:
-            chunk.end = stamp
-        bio = chunk.bio
-        entries = chunk.index.get(channel_id)
-        if entries is None:
-            entries = chunk.index[channel_id] = []
-        entries.append((stamp, bio.tell()))
-        # a Message record: op, length, channel, sequence 0, log and publish time, data
-        bio.write(_MESSAGE.pack(0x05, 22 + len(raw), channel_id, 0, stamp, stamp))
-        bio.write(raw)
-        # rosbags closes chunks at 1 MiB; close them earlier and push them to the OS so a
-        # killed recorder loses at most one small chunk.
-        size = bio.tell()
-        if size > _ROSBAGS_CHUNK_LIMIT:
-            self._close_chunk()
-        elif size >= self._chunk_bytes:
-            self._close_chunk()
-            self._file.flush()
-
-    def _close_chunk(self) -> None:
-        chunk, out = self._chunk, self._file
-        records = chunk.bio.getvalue()
-        body = (
-            _u64(chunk.start)
-            + _u64(chunk.end)
-            + _u64(len(records))
-            + _u32(0)
-            + _str("")
-            + _u64(len(records))
-            + records
-        )
-        chunk_start = out.tell()
-        out.write(_record(0x06, body))
-        chunk_end = out.tell()
-        offsets = []
-        for channel_id, entries in chunk.index.items():
-            offsets.append((channel_id, out.tell()))
-            index = b"".join(_u64(stamp) + _u64(offset) for stamp, offset in entries)
-            out.write(_record(0x07, _u16(channel_id) + _u32(len(index)) + index))
-        self._chunk_indexes.append(
-            _u64(chunk.start)
-            + _u64(chunk.end)
-            + _u64(chunk_start)
-            + _u64(chunk_end - chunk_start)
-            + _u32(len(offsets) * 10)
-            + b"".join(_u16(cid) + _u64(offset) for cid, offset in offsets)
-            + _u64(out.tell() - chunk_end)
-            + _str("")
-            + _u64(len(records))
-            + _u64(len(records))
-        )
-        self._chunk = _Chunk()
+        self._mcap.add_message(channel_id, stamp, bytes(raw), stamp)
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
-        if self._chunk.bio.tell():
-            self._close_chunk()
         info = self._metadata()
-        self._write_summary(_yaml(info).strip())
+        self._mcap.flush()  # the last chunk, before the metadata record (as rosbag2)
+        self._mcap.add_metadata("rosbag2", {"serialized_metadata": _yaml(info)})
+        self._mcap.finish()
+        self._file.close()
         partial = self.path / "metadata.yaml.tmp"
         partial.write_text(_yaml({"rosbag2_bagfile_information": info}), "utf8")
         partial.replace(self.path / "metadata.yaml")
 
     def _metadata(self) -> dict[str, Any]:
-        """rosbag2_bagfile_information (version 9), as rosbags' writer fills it."""
-        duration = max(0, self._max_stamp - self._min_stamp)
-        start, count = self._min_stamp, sum(self._counts_by_id.values())
+        """rosbag2_bagfile_information, version 9, the fields in rosbag2's order."""
+        count = sum(self._counts_by_id.values())
+        start = self._min_stamp  # 2**63 - 1 without messages, as rosbag2
+        duration = self._max_stamp - self._min_stamp if count else 0
         name = self.mcap_path.name
         return {
             "version": self.VERSION,
             "storage_identifier": "mcap",
-            "relative_file_paths": [name],
             "duration": {"nanoseconds": duration},
             "starting_time": {"nanoseconds_since_epoch": start},
             "message_count": count,
@@ -303,6 +232,7 @@ class BagWriter:
             ],
             "compression_format": "",
             "compression_mode": "",
+            "relative_file_paths": [name],
             "files": [
                 {
                     "path": name,
@@ -311,73 +241,9 @@ class BagWriter:
                     "message_count": count,
                 }
             ],
-            "custom_data": None,
-            "ros_distro": "rosbags",
+            "custom_data": {},
+            "ros_distro": ROS_DISTRO,
         }
-
-    def _write_summary(self, metadata: str) -> None:
-        """The metadata record, data end, summary section, summary offsets and footer."""
-        out = self._file
-        metadata_start = out.tell()
-        entry = _str("serialized_metadata") + _str(metadata)
-        out.write(_record(0x0C, _str("rosbag2") + _u32(len(entry)) + entry))
-        metadata_end = out.tell()
-        out.write(_record(0x0F, _u32(0)))
-        schema_start = out.tell()
-        out.write(b"".join(self._schema_records))
-        channel_start = out.tell()
-        out.write(b"".join(self._channel_records))
-        chunk_start = out.tell()
-        out.write(b"".join(_record(0x08, index) for index in self._chunk_indexes))
-        metadata_index_start = out.tell()
-        out.write(
-            _record(
-                0x0D,
-                _u64(metadata_start) + _u64(metadata_end - metadata_start) + _str("rosbag2"),
-            )
-        )
-        statistics_start = out.tell()
-        stats = sorted(self._counts_by_id.items())
-        out.write(
-            _record(
-                0x0B,
-                _u64(sum(self._counts_by_id.values()))
-                + _u16(len(self._schema_records))
-                + _u32(len(self._channel_records))
-                + _u32(0)  # attachments
-                + _u32(1)  # metadata
-                + _u32(len(self._chunk_indexes))
-                + _u64(self._min_stamp)
-                + _u64(self._max_stamp)
-                + _u32(len(stats) * 10)
-                + b"".join(_u16(cid) + _u64(n) for cid, n in stats),
-            )
-        )
-        summary_offset_start = out.tell()
-        for op, start, end in (
-            (0x03, schema_start, channel_start),
-            (0x04, channel_start, chunk_start),
-            (0x08, chunk_start, metadata_index_start),
-        ):
-            if start != end:
-                out.write(_record(0x0E, bytes((op,)) + _u64(start) + _u64(end - start)))
-        out.write(
-            _record(
-                0x0E,
-                b"\x0d"
-                + _u64(metadata_index_start)
-                + _u64(statistics_start - metadata_index_start),
-            )
-        )
-        out.write(
-            _record(
-                0x0E,
-                b"\x0b" + _u64(statistics_start) + _u64(summary_offset_start - statistics_start),
-            )
-        )
-        out.write(_record(0x02, _u64(schema_start) + _u64(summary_offset_start) + _u32(0)))
-        out.write(_MCAP_MAGIC)
-        out.close()
 
     def __enter__(self) -> BagWriter:
         return self
@@ -387,7 +253,8 @@ class BagWriter:
 
 
 def _qos_dict(qos: Qos) -> dict[str, Any]:
-    """A QoS profile as rosbag2 metadata version 9 stores it (rosbags' dump_qos_v9)."""
+    """A QoS profile as rosbag2 metadata version 9 stores it (enums as lower-case names,
+    durations as sec/nsec, infinite = rmw's 9223372036 s 854775807 ns)."""
     return {
         "history": qos.history.name.lower(),
         "depth": qos.depth,
@@ -404,73 +271,22 @@ def _qos_dict(qos: Qos) -> dict[str, Any]:
     }
 
 
-_QOS_YAML: dict[tuple, str] = {}
-
-
 def _qos_yaml(profiles: list[Qos]) -> str:
-    """The offered_qos_profiles channel metadata (YAML, as rosbags writes it); cached."""
-    key = tuple(tuple(sorted(_flat(_qos_dict(q)))) for q in profiles)
-    text = _QOS_YAML.get(key)
-    if text is None:
-        text = _QOS_YAML[key] = _yaml([_qos_dict(q) for q in profiles]).strip()
-    return text
-
-
-def _flat(d: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
-    for k, v in d.items():
-        if isinstance(v, dict):
-            yield from _flat(v, f"{prefix}{k}.")
-        else:
-            yield f"{prefix}{k}", v
-
-
-_PLAIN = re.compile(r"[A-Za-z0-9_./:=+@-]*\Z")
-_LONG_VALUE = re.compile(r"( *)((?:- )?)([^ '\"\n][^:\n]*): ([^ '\"\n][^ \n]*)\Z")
-_WIDTH = 80
+    """The channel's offered_qos_profiles metadata: the profiles' YAML list (rosbag2's
+    serialize_rclcpp_qos_vector)."""
+    return _yaml([_qos_dict(q) for q in profiles])
 
 
 def _yaml(data: Any) -> str:
-    """Block-style YAML, keys sorted, exactly as ruamel.yaml's safe dumper writes it (what
-    rosbags writes metadata.yaml with): PyYAML's output (LibYAML when present), with a plain
-    mapping value that passes column 80 moved to the next line as ruamel does. Data with a
-    string PyYAML and ruamel might treat differently (spaces, quotes) goes through ruamel."""
-    if not all(_PLAIN.match(s) for s in _strings(data)):
-        from io import StringIO
-
-        from ruamel.yaml import YAML
-
-        dumper = YAML(typ="safe")
-        dumper.default_flow_style = False
-        stream = StringIO()
-        dumper.dump(data, stream)
-        return stream.getvalue()
+    """Block-style YAML, keys in the given order (PyYAML, LibYAML's emitter when present)."""
     import yaml
 
-    text = yaml.dump(
-        data, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), default_flow_style=False
+    return yaml.dump(
+        data,
+        Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper),
+        default_flow_style=False,
+        sort_keys=False,
     )
-    lines = []
-    for line in text.splitlines():
-        match = _LONG_VALUE.match(line) if len(line) > _WIDTH else None
-        if match is None:
-            lines.append(line)
-            continue
-        indent, dash, key, value = match.groups()
-        lines.append(f"{indent}{dash}{key}: ")
-        lines.append(" " * (len(indent) + len(dash) + 2) + value)
-    return "\n".join(lines) + "\n"
-
-
-def _strings(data: Any) -> Iterator[str]:
-    if isinstance(data, str):
-        yield data
-    elif isinstance(data, dict):
-        for k, v in data.items():
-            yield from _strings(k)
-            yield from _strings(v)
-    elif isinstance(data, list):
-        for v in data:
-            yield from _strings(v)
 
 
 def serialize(msg, msgtype: str) -> bytes:
