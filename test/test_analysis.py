@@ -372,9 +372,13 @@ def _cut(src: Path, dst: Path, fraction: float) -> Path:
 def _corrupt(src: Path, dst: Path) -> Path:
     shutil.copytree(src, dst)
     mcap = next(dst.glob("*.mcap"))
+    from mcap.reader import make_reader
+
+    with mcap.open("rb") as handle:
+        chunk = make_reader(handle).get_summary().chunk_indexes[0]
     data = bytearray(mcap.read_bytes())
-    middle = len(data) // 3
-    data[middle : middle + 200] = bytes(200 * [0xA5])  # structure bytes of a chunk destroyed
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[middle : middle + 200] = bytes(200 * [0xA5])  # bytes inside the first chunk destroyed
     mcap.write_bytes(bytes(data))
     return dst
 

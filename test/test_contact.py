@@ -21,14 +21,12 @@ from crane_sim.model.contact import (
     PURE_ROLLING,
     ContactEllipse,
     ContactParameters,
+    _bisect,
     creep_coefficients,
-    ellipe,
-    ellipk,
     hertz_ellipse,
     kalker_coefficients,
     shen_hedrick_elkins,
 )
-from crane_sim.model.contact import brentq as own_brentq
 from crane_sim.model.lateral import LateralContactModel
 from crane_sim.model.parameters import InitialConditions, LoadCase, RigidBody
 from crane_sim.model.track import Segment, Track
@@ -137,35 +135,20 @@ def test_hertz_circle_and_kalker_scaling():
     assert f2 / f1 == pytest.approx([4.0, 4.0, 8.0, 16.0], rel=1e-6)  # c ~ N^(1/3)
 
 
-def test_elliptic_integrals_and_root_finder_equal_scipy():
-    """contact's own K(m), E(m) and brentq (a run must not import scipy.special and
-    scipy.optimize for one ellipse) against scipy's, to the last bit, and the Hertz ellipse
-    against the same formula solved with scipy."""
+def test_hertz_ellipse_against_scipy_and_timoshenkos_table():
+    """The ellipse against the same equation solved by scipy's brentq (Johnson 4.2), and
+    against the Hertz coefficients m, n tabulated in Timoshenko & Goodier, Theory of
+    Elasticity (3rd ed. 1970, section 140): a = m (3 P / (4 E* (A + B)))^(1/3), b = n (...),
+    cos theta = (B - A) / (B + A). The classical table is hand-computed and off by up to two
+    units in its third digit (Cooper, Hertzian contact-stress deformation coefficients,
+    J. Appl. Mech. 36, 1969, notes the errors), hence 0.3 %."""
+    from scipy.optimize import brentq
     from scipy.special import ellipe as scipy_e
     from scipy.special import ellipk as scipy_k
 
-    rng = np.random.default_rng(17)
-    ms = np.concatenate(
-        [rng.uniform(0, 1, 4000), 1 - 10 ** rng.uniform(-17, 0, 2000), [0.0, 0.5, 1.0]]
-    )
-    for m in ms:
-        assert ellipk(float(m)) == scipy_k(m) or (math.isinf(ellipk(m)) and np.isinf(scipy_k(m)))
-        assert ellipe(float(m)) == scipy_e(m)
-    assert math.isnan(ellipk(1.5)) and math.isnan(ellipe(-0.5))
-    for f, a, b in (
-        (lambda x: math.cos(x) - x, 0.0, 2.0),
-        (lambda x: x**3 - 2 * x - 5, 0.1, 4.0),
-        (lambda x: math.exp(x) - 3, -1.0, 5.0),
-        (lambda x: math.atan(x - 1.1), -3.0, 3.0),
-    ):
-        for xtol in (1e-14, 1e-6):
-            assert own_brentq(f, a, b, xtol=xtol) == brentq(f, a, b, xtol=xtol)
-    with pytest.raises(ValueError, match="different signs"):
-        own_brentq(lambda x: x * x + 1, -1.0, 1.0)
-    # the ellipse: B/A = ((a/b)^2 E - K) / (K - E) solved by scipy (Johnson 4.2)
+    e_star = 2.1e11 / (2 * (1 - KALKER_POISSON**2))
     for force, wheel, rail in ((80e3, 0.42, 0.3), (5e3, 0.3, 0.05), (2e5, 0.5, 2.0)):
         small, large = sorted((0.5 / wheel, 0.5 / rail))
-        e_star = 2.1e11 / (2 * (1 - KALKER_POISSON**2))
 
         def residual(e: float, ratio: float = large / small) -> float:
             k, ee = scipy_k(e * e), scipy_e(e * e)
@@ -175,8 +158,26 @@ def test_elliptic_integrals_and_root_finder_equal_scipy():
         k, ee = scipy_k(e * e), scipy_e(e * e)
         major = (3 * force * (k - ee) / (2 * math.pi * e_star * e * e * small)) ** (1 / 3)
         ellipse = hertz_ellipse(force, wheel, rail, 2.1e11)
-        assert max(ellipse.a, ellipse.b) == major
-        assert min(ellipse.a, ellipse.b) == major * math.sqrt(1 - e * e)
+        assert max(ellipse.a, ellipse.b) == pytest.approx(major, rel=1e-12)
+        assert min(ellipse.a, ellipse.b) == pytest.approx(major * math.sqrt(1 - e * e), rel=1e-12)
+    table = {  # theta (deg): (m, n)
+        30: (2.731, 0.493),
+        40: (2.136, 0.567),
+        50: (1.754, 0.641),
+        60: (1.486, 0.717),
+        70: (1.284, 0.802),
+        80: (1.128, 0.893),
+    }
+    force, rail = 80e3, 0.3
+    for theta, (m, n) in table.items():
+        c = math.cos(math.radians(theta))
+        wheel = rail * (1 + c) / (1 - c)  # B / A = r_wheel / r_rail
+        scale = (3 * force / (4 * e_star * (0.5 / wheel + 0.5 / rail))) ** (1 / 3)
+        ellipse = hertz_ellipse(force, wheel, rail, 2.1e11)
+        assert ellipse.a / scale == pytest.approx(m, rel=3e-3), theta
+        assert ellipse.b / scale == pytest.approx(n, rel=3e-3), theta
+    with pytest.raises(ValueError, match="bracket"):
+        _bisect(lambda x: x * x + 1, -1.0, 1.0, xtol=1e-12)
 
 
 def test_kalker_table_against_slender_ellipse_asymptotes():

@@ -168,14 +168,17 @@ def hertz_ellipse(
         radius = (3.0 * normal_force * (0.5 / small) / (4.0 * e_star)) ** (1.0 / 3.0)
         return ContactEllipse(radius, radius)
 
-    def residual(e: float) -> float:
-        m = e * e  # the parameter m = e^2 of K(m), E(m)
-        k, ee = ellipk(m), ellipe(m)
-        return float((ee / (1.0 - m) - k) / (k - ee) - ratio)
+    # imported here: a pure-rolling run needs no elliptic integrals
+    from scipy.special import ellipe, ellipk
 
-    e = brentq(residual, 1e-6, 1.0 - 1e-12, xtol=1e-14)
+    def residual(e: float) -> float:
+        m = e * e  # scipy's parameter m = e^2 of K(m), E(m)
+        k, ee = float(ellipk(m)), float(ellipe(m))
+        return (ee / (1.0 - m) - k) / (k - ee) - ratio
+
+    e = _bisect(residual, 1e-6, 1.0 - 1e-12, xtol=1e-14)
     m = e * e
-    k, ee = ellipk(m), ellipe(m)
+    k, ee = float(ellipk(m)), float(ellipe(m))
     major = (3.0 * normal_force * (k - ee) / (2.0 * math.pi * e_star * m * small)) ** (1 / 3)
     minor = major * math.sqrt(1.0 - m)
     # the major axis lies along the direction of the smaller relative curvature
@@ -228,143 +231,23 @@ def shen_hedrick_elkins(
     return np.where(beta > 1e-12, f / np.where(beta > 1e-12, beta, 1.0), 1.0)
 
 
-# -- complete elliptic integrals and a bracketing root finder, without scipy ---------------
-# scipy.special and scipy.optimize cost a run 0.3-0.9 s of imports for the one Hertz ellipse
-# of a creep vehicle. These are the same algorithms as scipy's (Cephes ellpk/ellpe: Moshier,
-# Cephes Math Library 2.8, 2000, the polynomial approximations of Hastings type with the
-# logarithmic singularity split off; Brent's method in the variant of scipy's brentq, written
-# by C. Harris), so the results equal scipy's to the last bit (test_contact checks that).
-_ELLPK_P = (
-    1.37982864606273237150e-4,
-    2.28025724005875567385e-3,
-    7.97404013220415179367e-3,
-    9.85821379021226008714e-3,
-    6.87489687449949877925e-3,
-    6.18901033637687613229e-3,
-    8.79078273952743772254e-3,
-    1.49380448916805252718e-2,
-    3.08851465246711995998e-2,
-    9.65735902811690126535e-2,
-    1.38629436111989062502e0,
-)
-_ELLPK_Q = (
-    2.94078955048598507511e-5,
-    9.14184723865917226571e-4,
-    5.94058303753167793257e-3,
-    1.54850516649762399335e-2,
-    2.39089602715924892727e-2,
-    3.01204715227604046988e-2,
-    3.73774314173823228969e-2,
-    4.88280347570998239232e-2,
-    7.03124996963957469739e-2,
-    1.24999999999870820058e-1,
-    4.99999999999999999821e-1,
-)
-_ELLPE_P = (
-    1.53552577301013293365e-4,
-    2.50888492163602060990e-3,
-    8.68786816565889628429e-3,
-    1.07350949056076193403e-2,
-    7.77395492516787092951e-3,
-    7.58395289413514708519e-3,
-    1.15688436810574127319e-2,
-    2.18317996015557253103e-2,
-    5.68051945617860553470e-2,
-    4.43147180560990850618e-1,
-    1.00000000000000000299e0,
-)
-_ELLPE_Q = (
-    3.27954898576485872656e-5,
-    1.00962792679356715133e-3,
-    6.50609489976927491433e-3,
-    1.68862163993311317300e-2,
-    2.61769742454493659583e-2,
-    3.34833904888224918614e-2,
-    4.27180926518931511717e-2,
-    5.85936634471101055642e-2,
-    9.37499997197644278445e-2,
-    2.49999999999888314361e-1,
-)
-_MACHEP = 1.11022302462515654042e-16
-_LOG4 = 1.3862943611198906188e0
-
-
-def _polevl(x: float, coefficients: tuple[float, ...]) -> float:
-    """sum c_i x^(n - i) by Horner's rule, highest power first (Cephes polevl)."""
-    value = coefficients[0]
-    for c in coefficients[1:]:
-        value = value * x + c
-    return value
-
-
-def ellipk(m: float) -> float:
-    """K(m), the complete elliptic integral of the first kind, parameter m = k^2 in [0, 1]."""
-    x = 1.0 - m
-    if not 0.0 <= x <= 1.0:
-        return math.nan
-    if x > _MACHEP:
-        return _polevl(x, _ELLPK_P) - math.log(x) * _polevl(x, _ELLPK_Q)
-    return math.inf if x == 0.0 else _LOG4 - 0.5 * math.log(x)
-
-
-def ellipe(m: float) -> float:
-    """E(m), the complete elliptic integral of the second kind, parameter m in [0, 1]."""
-    x = 1.0 - m
-    if x <= 0.0 or x > 1.0:
-        return 1.0 if x == 0.0 else math.nan
-    return _polevl(x, _ELLPE_P) - math.log(x) * (x * _polevl(x, _ELLPE_Q))
-
-
-def brentq(
-    f: Callable[[float], float],
-    a: float,
-    b: float,
-    xtol: float = 2e-12,
-    rtol: float = 4 * 2.220446049250313e-16,
-    maxiter: int = 100,
-) -> float:
-    """A root of f in [a, b] (f(a), f(b) of opposite signs) by Brent's method: inverse
-    quadratic or secant steps while they shrink the bracket fast enough, else bisection;
-    converged when half the bracket is below (xtol + rtol |x|) / 2. Raises ValueError
-    without a sign change or without convergence in ``maxiter`` iterations."""
-    x_pre, x_cur = float(a), float(b)
-    f_pre, f_cur = float(f(x_pre)), float(f(x_cur))
-    if f_pre == 0.0:
-        return x_pre
-    if f_cur == 0.0:
-        return x_cur
-    if math.copysign(1.0, f_pre) == math.copysign(1.0, f_cur):
-        raise ValueError("brentq: f(a) and f(b) must have different signs")
-    x_blk = f_blk = s_pre = s_cur = 0.0
-    for _ in range(maxiter):
-        if (
-            f_pre != 0.0
-            and f_cur != 0.0
-            and (math.copysign(1.0, f_pre) != math.copysign(1.0, f_cur))
-        ):
-            x_blk, f_blk = x_pre, f_pre
-            s_pre = s_cur = x_cur - x_pre
-        if abs(f_blk) < abs(f_cur):
-            x_pre, x_cur, x_blk = x_cur, x_blk, x_cur
-            f_pre, f_cur, f_blk = f_cur, f_blk, f_cur
-        delta = (xtol + rtol * abs(x_cur)) / 2
-        s_bis = (x_blk - x_cur) / 2
-        if f_cur == 0.0 or abs(s_bis) < delta:
-            return x_cur
-        if abs(s_pre) > delta and abs(f_cur) < abs(f_pre):
-            if x_pre == x_blk:  # secant (interpolation)
-                s_try = -f_cur * (x_cur - x_pre) / (f_cur - f_pre)
-            else:  # inverse quadratic (extrapolation)
-                d_pre = (f_pre - f_cur) / (x_pre - x_cur)
-                d_blk = (f_blk - f_cur) / (x_blk - x_cur)
-                s_try = -f_cur * (f_blk * d_blk - f_pre * d_pre) / (d_blk * d_pre * (f_blk - f_pre))
-            if 2 * abs(s_try) < min(abs(s_pre), 3 * abs(s_bis) - delta):
-                s_pre, s_cur = s_cur, s_try  # a good short step
-            else:
-                s_pre = s_cur = s_bis
+def _bisect(f: Callable[[float], float], lo: float, hi: float, xtol: float) -> float:
+    """The root of a continuous ``f`` with f(lo) < 0 < f(hi) (raises ValueError otherwise),
+    by bisection to a bracket of width ``xtol`` (or of adjacent floats). The Hertz residual
+    is smooth and monotonic in e, so bisection needs no safeguards (about 47 halvings for
+    the unit interval at 1e-14); scipy.optimize would cost a run ~0.4 s of imports."""
+    f_lo, f_hi = f(lo), f(hi)
+    if not f_lo < 0.0 < f_hi:
+        raise ValueError(f"bisect: f({lo}) = {f_lo} and f({hi}) = {f_hi} do not bracket a root")
+    while hi - lo > xtol:
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        f_mid = f(mid)
+        if f_mid == 0.0:
+            return mid
+        if f_mid < 0.0:
+            lo = mid
         else:
-            s_pre = s_cur = s_bis
-        x_pre, f_pre = x_cur, f_cur
-        x_cur += s_cur if abs(s_cur) > delta else (delta if s_bis > 0 else -delta)
-        f_cur = float(f(x_cur))
-    raise ValueError(f"brentq: no convergence in {maxiter} iterations")
+            hi = mid
+    return 0.5 * (lo + hi)
