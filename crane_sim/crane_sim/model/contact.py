@@ -168,11 +168,12 @@ def hertz_ellipse(
         radius = (3.0 * normal_force * (0.5 / small) / (4.0 * e_star)) ** (1.0 / 3.0)
         return ContactEllipse(radius, radius)
 
-    # imported here: a pure-rolling run needs no elliptic integrals
-    from scipy.special import ellipe, ellipk
+    # imported here: a pure-rolling run needs no elliptic integrals (mpmath: ~0.04 s to
+    # import, scipy.special ~0.17 s, for the one ellipse of a creep vehicle)
+    from mpmath import ellipe, ellipk
 
     def residual(e: float) -> float:
-        m = e * e  # scipy's parameter m = e^2 of K(m), E(m)
+        m = e * e  # the parameter m = e^2 of K(m), E(m)
         k, ee = float(ellipk(m)), float(ellipe(m))
         return (ee / (1.0 - m) - k) / (k - ee) - ratio
 
