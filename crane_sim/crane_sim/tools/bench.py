@@ -23,10 +23,10 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
   Both graph runs: the plant's figures from ``<bag>/plant_report.json`` (written by
   ``crane-sim run``), wall time including start-up measured here.
 * peak RSS (VmHWM) of every node process, polled from /proc while it runs.
-* scaling: offline time against track length; ``crane-sim study`` of 24 variants (6 speeds
-  x leveling on/off x empty/64 t) with 1 worker and with one worker per core, with its
-  serial parts (cluster start and close) and the variants' phase alone (``--section study``
-  runs this section alone).
+* scaling: offline time against track length; ``crane-sim study`` of the shipped envelope
+  study (config/studies/envelope.yaml, 80 variants) with 1 worker and with one worker per
+  core, with its serial parts (cluster start and close) and the variants' phase alone
+  (``--section study`` runs this section alone).
 
 Each benchmark is a function returning its figures (a dict, the bench.json section). Those
 that need a fresh process (start-up, cold code generation, offline with bag) run as
@@ -71,6 +71,7 @@ def _repository() -> Path:
 
 REPO = _repository()
 PAPER = REPO / "config" / "scenarios" / "paper.yaml"
+ENVELOPE_STUDY = REPO / "config" / "studies" / "envelope.yaml"
 
 TARGETS = {
     "offline_rtf": 100.0,  # x real time, in-loop
@@ -390,30 +391,31 @@ def machine_parallel_speedup(cores: int) -> float:
     return cores * alone / together
 
 
-def bench_study(n: int, duration: float | None, directory: Path) -> dict[str, Any]:
-    """``crane-sim study`` of ``n`` speed variants on an embedded cluster of 1 and of 2
-    workers (wall s, speed-up), the per-variant overhead (study wall with 1 worker per
+def bench_study(quick: bool, directory: Path) -> dict[str, Any]:
+    """``crane-sim study`` on an embedded cluster of 1 and of 2 workers (wall s, speed-up):
+    the shipped envelope study (config/studies/envelope.yaml, 80 variants; ``quick``: 2
+    speed variants of a 1 s run); the per-variant overhead (study wall with 1 worker per
     variant minus the variant run in this process, warm) and the machine's own parallel
     speed-up now (the ceiling); then the serial parts (cluster start, close) and the
-    variants' phase alone (submit to last result): its speed-up and overhead per variant."""
+    variants' phase alone (submit to last result): its speed-up and overhead per variant.
+
+    The shipped study, not a toy one: with 6 variants the cluster's serial start and close
+    (about 1 s) capped the speed-up near 1.5x whatever the variants cost."""
     import shutil
 
     from crane_sim.study.engine import run_study
     from crane_sim.study.spec import load_study
     from crane_sim.study.variant import run_variant
 
-    path = (
-        write_scenario(directory, "study_scenario.yaml")
-        if duration is None
-        else write_scenario(directory, "study_scenario.yaml", duration=duration)
-    )
-    study_file = directory / "study.yaml"
-    # n = 24: an envelope's shape (6 speeds x leveling on/off x empty/64 t): a study big enough
-    # that the cluster's start and close (about 1 s, serial) do not hide its throughput
-    vary: dict[str, list[Any]] = {"speed_kmh": [30.0 + 5 * i for i in range(min(n, 6))]}
-    if n >= 24:
-        vary.update({"leveling.enabled": [True, False], "load.mass": [0.0, 64000.0]})
-    study_file.write_text(yaml.safe_dump({"scenario": path.name, "vary": vary}), encoding="utf-8")
+    if quick:
+        path = write_scenario(directory, "study_scenario.yaml", duration=1.0)
+        study_file = directory / "study.yaml"
+        study_file.write_text(
+            yaml.safe_dump({"scenario": path.name, "vary": {"speed_kmh": [30.0, 35.0]}}),
+            encoding="utf-8",
+        )
+    else:
+        study_file = ENVELOPE_STUDY
     study = load_study(study_file)
     n = len(study.variants)
     cores = os.cpu_count() or 1
@@ -1003,7 +1005,7 @@ def run(
         results["realtime"] = bench_realtime(tmp, quick)
         log("bench: scaling ...")
         results["track_length"] = bench_track_length(tmp, [1, 2] if quick else [1, 2, 4])
-        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, tmp)
+        results["study"] = bench_study(quick, tmp)
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -1085,7 +1087,7 @@ def _study_section(quick: bool, out_json: str | None) -> int:
     """``--section study``: bench_study alone (as ``run`` calls it), its table rows."""
     results: dict[str, Any] = {"machine": {"load_average_start": os.getloadavg()}}
     with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
-        results["study"] = bench_study(2 if quick else 24, 1.0 if quick else None, Path(tmp_name))
+        results["study"] = bench_study(quick, Path(tmp_name))
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
     if out_json is not None:
