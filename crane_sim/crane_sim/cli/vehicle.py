@@ -149,7 +149,9 @@ def unstable_mode(scenario: Any) -> str | None:
     )
     for source in ("stability.py", "equations.py", "dynamics.py", "parameters.py", "bodies.py"):
         key.update((model_dir / source).read_bytes())
-    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+    from crane_sim.model.cache import cache_dir
+
+    cache = cache_dir()
     entry = cache / f"stability_{key.hexdigest()[:20]}.json"
     try:
         return json.loads(entry.read_text())["unstable"]  # type: ignore[no-any-return]

@@ -102,7 +102,9 @@ def contract_types() -> ContractTypes:
     from crane_sim.io.topics import BY_NAME
 
     key = _writer_key()
-    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+    from crane_sim.model.cache import cache_dir
+
+    cache = cache_dir()
     path = cache / f"msgtypes_{key}.json"
     try:
         data = json.loads(path.read_text(encoding="utf-8"))

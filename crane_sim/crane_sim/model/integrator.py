@@ -364,7 +364,9 @@ _STATIC_NAME = model.STATIC_NAME
 
 
 def _cache_dir() -> Path:
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+    from crane_sim.model.cache import cache_dir
+
+    return cache_dir()
 
 
 def model_key(h_g: float) -> str:

@@ -240,7 +240,9 @@ def _rhs_library() -> ctypes.CDLL | None:
         return None
     code = _RHS_SOURCE.read_bytes()
     digest = hashlib.sha256(code).hexdigest()[:16]
-    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+    from crane_sim.model.cache import cache_dir
+
+    cache = cache_dir()
     library = cache / f"crane_kinematics_{digest}.so"
     if not library.exists():
         if shutil.which("gcc") is None:

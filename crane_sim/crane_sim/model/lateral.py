@@ -35,7 +35,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import math
-import os
 import shutil
 import subprocess
 import tempfile
@@ -102,7 +101,9 @@ def _library() -> ctypes.CDLL:
     """``lateral_loop.c`` compiled (gcc -O2), cached by its hash like the period loop."""
     code = _SOURCE.read_bytes()
     digest = hashlib.sha256(code).hexdigest()[:16]
-    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "crane_sim"
+    from crane_sim.model.cache import cache_dir
+
+    cache = cache_dir()
     library = cache / f"crane_lateral_{digest}.so"
     if not library.exists():
         if shutil.which("gcc") is None:

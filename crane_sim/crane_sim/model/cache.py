@@ -1,0 +1,35 @@
+"""Where compiled model libraries and cached tables live (ROS-free).
+
+``$XDG_CACHE_HOME/crane_sim`` (default ``~/.cache/crane_sim``). Every entry is named by a hash
+of what it is built from, so entries never go stale, and is written under a temporary name
+and renamed, so concurrent builders (study workers) never see half a file. Where that
+directory cannot be created or written (a read-only home, a sandbox), a per-user directory
+under the system's temporary directory is used instead: a run never fails for its cache.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+
+def _usable(directory: Path) -> bool:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(directory, os.W_OK | os.X_OK)
+
+
+def cache_dir() -> Path:
+    """The writable cache directory (created if needed); RuntimeError, one line, if neither
+    the user's cache nor the temporary directory can hold it."""
+    home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    preferred = Path(home) / "crane_sim"
+    if _usable(preferred):
+        return preferred
+    fallback = Path(tempfile.gettempdir()) / f"crane_sim-cache-{os.getuid()}"
+    if _usable(fallback):
+        return fallback
+    raise RuntimeError(f"no writable cache directory: neither {preferred} nor {fallback}")
