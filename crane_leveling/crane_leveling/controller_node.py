@@ -291,16 +291,19 @@ class LevelingController(Node):
                     floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)],
                 ),
             )
-        for name, (default, text, (lo, hi)) in INT_PARAMS.items():
-            self.declare_parameter(
-                name,
-                int(default),
-                ParameterDescriptor(
-                    description=text,
-                    type=ParameterType.PARAMETER_INTEGER,
-                    integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)],
-                ),
-            )
+        # the law's counts (live), then the node's own (read at start)
+        for table, read_only in ((INT_PARAMS, False), (NODE_INT_PARAMS, True)):
+            for name, (default, text, (lo, hi)) in table.items():
+                self.declare_parameter(
+                    name,
+                    int(default),
+                    ParameterDescriptor(
+                        description=text,
+                        type=ParameterType.PARAMETER_INTEGER,
+                        integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)],
+                        read_only=read_only,
+                    ),
+                )
         self.declare_parameter(
             "leveling_enabled",
             True,
@@ -332,17 +335,6 @@ class LevelingController(Node):
                 read_only=True,
             ),
         )
-        for name, (default, text, (lo, hi)) in NODE_INT_PARAMS.items():
-            self.declare_parameter(
-                name,
-                int(default),
-                ParameterDescriptor(
-                    description=text,
-                    type=ParameterType.PARAMETER_INTEGER,
-                    integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)],
-                    read_only=True,
-                ),
-            )
         self.declare_parameter(
             "vehicle_file",
             "",

@@ -10,7 +10,9 @@ under the system's temporary directory is used instead: a run never fails for it
 from __future__ import annotations
 
 import os
+import subprocess
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 
@@ -33,3 +35,23 @@ def cache_dir() -> Path:
     if _usable(fallback):
         return fallback
     raise RuntimeError(f"no writable cache directory: neither {preferred} nor {fallback}")
+
+
+def compile_shared(
+    source: Path, library: Path, flags: Sequence[str] = (), timeout: float = 300.0
+) -> None:
+    """``gcc -shared -fPIC -O2 FLAGS SOURCE -lm`` into ``library``, written under a temporary
+    name beside it and renamed: a concurrent reader (another study worker) loads the whole
+    library or builds its own, never half a file. OSError or subprocess.SubprocessError
+    when gcc fails."""
+    partial = library.with_name(f".{library.name}.{os.getpid()}.tmp")
+    try:
+        subprocess.run(
+            ["gcc", "-shared", "-fPIC", "-O2", *flags, str(source), "-o", str(partial), "-lm"],
+            check=True,
+            capture_output=True,
+            timeout=timeout,
+        )
+        os.replace(partial, library)
+    finally:
+        partial.unlink(missing_ok=True)

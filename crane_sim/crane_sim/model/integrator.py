@@ -434,6 +434,8 @@ def _compiled(
     About 5x faster than CasADi's virtual machine. Returns None (caller falls back
     to the virtual machine) when no C compiler works.
     """
+    from crane_sim.model.cache import compile_shared
+
     if shutil.which("gcc") is None:
         return None
     try:
@@ -444,15 +446,7 @@ def _compiled(
             gen.generate(tmp + os.sep)
             source = Path(tmp, "crane_dopri.c")
             source.write_text(source.read_text() + extra_c)
-            library.parent.mkdir(parents=True, exist_ok=True)
-            partial = Path(tmp, library.name)
-            subprocess.run(
-                ["gcc", "-shared", "-fPIC", "-O2", str(source), "-o", str(partial), "-lm"],
-                check=True,
-                capture_output=True,
-                timeout=300,
-            )
-            shutil.move(str(partial), library)  # atomic enough: same name, same content
+            compile_shared(source, library, timeout=300)
         return str(library), ctypes.CDLL(str(library))
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return None

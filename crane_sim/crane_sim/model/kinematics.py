@@ -29,8 +29,6 @@ import ctypes
 import hashlib
 import os
 import shutil
-import subprocess
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -240,26 +238,13 @@ def _rhs_library() -> ctypes.CDLL | None:
         return None
     code = _RHS_SOURCE.read_bytes()
     digest = hashlib.sha256(code).hexdigest()[:16]
-    from crane_sim.model.cache import cache_dir
+    from crane_sim.model.cache import cache_dir, compile_shared
 
-    cache = cache_dir()
-    library = cache / f"crane_kinematics_{digest}.so"
+    library = cache_dir() / f"crane_kinematics_{digest}.so"
     if not library.exists():
         if shutil.which("gcc") is None:
             return None
-        cache.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory() as tmp:
-            partial = Path(tmp, library.name)
-            subprocess.run(
-                [
-                    *("gcc", "-shared", "-fPIC", "-O2", "-ffp-contract=off"),
-                    *(str(_RHS_SOURCE), "-o", str(partial), "-lm"),
-                ],
-                check=True,
-                capture_output=True,
-                timeout=120,
-            )
-            shutil.move(str(partial), library)
+        compile_shared(_RHS_SOURCE, library, ("-ffp-contract=off",), timeout=120)
     handle = ctypes.CDLL(str(library))
     p, i, r = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
     handle.crane_driving_rhs.restype = ctypes.c_int

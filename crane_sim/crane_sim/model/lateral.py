@@ -36,8 +36,6 @@ import ctypes
 import hashlib
 import math
 import shutil
-import subprocess
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -101,23 +99,13 @@ def _library() -> ctypes.CDLL:
     """``lateral_loop.c`` compiled (gcc -O2), cached by its hash like the period loop."""
     code = _SOURCE.read_bytes()
     digest = hashlib.sha256(code).hexdigest()[:16]
-    from crane_sim.model.cache import cache_dir
+    from crane_sim.model.cache import cache_dir, compile_shared
 
-    cache = cache_dir()
-    library = cache / f"crane_lateral_{digest}.so"
+    library = cache_dir() / f"crane_lateral_{digest}.so"
     if not library.exists():
         if shutil.which("gcc") is None:
             raise RuntimeError("contact model 'creep' needs a C compiler (gcc)")
-        cache.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory() as tmp:
-            partial = Path(tmp, library.name)
-            subprocess.run(
-                ["gcc", "-shared", "-fPIC", "-O2", str(_SOURCE), "-o", str(partial), "-lm"],
-                check=True,
-                capture_output=True,
-                timeout=120,
-            )
-            shutil.move(str(partial), library)
+        compile_shared(_SOURCE, library, timeout=120)
     handle = ctypes.CDLL(str(library))
     handle.crane_lateral_period.restype = ctypes.c_int
     pointer, real, integer = ctypes.c_void_p, ctypes.c_double, ctypes.c_int
