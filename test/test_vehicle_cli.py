@@ -113,3 +113,27 @@ def test_run_refuses_an_unstable_vehicle(tmp_path, capsys):
         == 0
     )
     assert out.exists()
+
+
+@pytest.mark.unit
+def test_a_closed_output_pipe_ends_quietly_with_141(monkeypatch, capsys):
+    """`crane-sim vehicle check FILE | head -3`: the reader goes away, the command stops
+    with 128 + SIGPIPE and no traceback."""
+    import io
+    import os
+    import sys
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader (head) has gone
+    saved = os.dup(1)
+    try:
+        with capsys.disabled():
+            os.dup2(write_end, 1)
+            monkeypatch.setattr(sys, "stdout", io.TextIOWrapper(os.fdopen(1, "wb", closefd=False)))
+            code = main(["vehicle", "check", str(PAPER_VEHICLE)])
+            sys.stdout.flush()  # what the interpreter does at exit: must not raise again
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(write_end)
+    assert code == 141

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from crane_sim.cli.commands import COMMANDS
@@ -11,6 +12,9 @@ from crane_sim.io.schema import ConfigError
 
 #: exit code for a bad user input (file, key, rule on one line)
 EXIT_BAD_INPUT = 2
+#: exit code when the reader of our standard output went away (`| head`): 128 + SIGPIPE,
+#: what a process killed by the signal reports
+EXIT_BROKEN_PIPE = 141
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -30,12 +34,19 @@ def main(argv: list[str] | None = None) -> int:
     # a known command first: only its module is imported (help and errors list them all)
     args = build_parser(argv[0] if argv and argv[0] in COMMANDS else None).parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # here, not at exit: a closed pipe is then caught below
+        return code
     except ConfigError as err:
         print(f"crane-sim {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # the reader closed the pipe: stop quietly, and keep the interpreter's final flush of
+        # stdout from raising the same error again at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":
