@@ -23,17 +23,17 @@ def test_unwritable_cache_falls_back_to_the_temporary_directory(tmp_path, monkey
     assert cache_dir() == tmp_path / f"crane_sim-cache-{os.getuid()}"
 
 
-@pytest.mark.slow  # builds and compiles every library into the empty fallback (~10 s)
-def test_a_run_with_an_unwritable_cache_builds_into_the_fallback(tmp_path, monkeypatch):
-    from scenario_util import short_scenario
-
-    from crane_sim.io.scenario import load_scenario
-    from crane_sim.model.plant import CranePlant
+@pytest.mark.slow  # builds and compiles the libraries into the empty fallback (~10 s)
+def test_an_unwritable_cache_builds_the_libraries_into_the_fallback(tmp_path, monkeypatch):
+    from crane_sim.model import integrator, lateral
 
     monkeypatch.setenv("XDG_CACHE_HOME", "/proc/crane_sim_no_such_dir")
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    plant = CranePlant(load_scenario(short_scenario(tmp_path, duration=0.2)))
-    plant.step(0.0)
+    # the builders themselves (a plant would reuse what this process has loaded already)
+    assert lateral._library() is not None
+    library = integrator._model_library(1.39)
+    assert library is not None
     fallback = tmp_path / f"crane_sim-cache-{os.getuid()}"
-    assert any(fallback.glob("crane_lateral_*.so"))  # the paper vehicle's creep library
-    assert any(fallback.glob("crane_model_*.so"))  # the compiled equations of motion
+    assert library[0] == str(next(fallback.glob("crane_model_*.so")))
+    assert any(fallback.glob("crane_lateral_*.so"))
+    assert not list(fallback.glob(".*.tmp"))  # renamed into place, nothing half-written left

@@ -1,6 +1,7 @@
 """Recorder: complete bags on SIGINT/SIGTERM; after SIGKILL the complete chunks read back and
 `crane-sim bag repair` rebuilds the summary and metadata.yaml."""
 
+import os
 import select
 import signal
 import subprocess
@@ -49,19 +50,22 @@ def wait_matched(proc, topic: str, timeout: float = 20.0) -> None:
     """Until the recorder says it matched ``topic``'s publisher: discovery pairs the two ends
     one at a time, so the probe seeing the subscription does not mean the recorder sees the
     probe (under load the first ~100 messages went unrecorded); ``crane-sim run`` waits for the
-    same line."""
+    same line. Reads the pipe's descriptor itself: a buffered readline can hold the line in
+    its buffer where select() no longer sees it."""
+    needle = f"recorder: matched {topic} publishers=1".encode()
+    fd = proc.stdout.fileno()
+    seen = b""
     deadline = time.monotonic() + timeout
-    seen = []
     while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 0.1)
+        ready, _, _ = select.select([fd], [], [], 0.1)
         if not ready:
             continue
-        line = proc.stdout.readline()
-        assert line, f"recorder exited: {''.join(seen)}"
-        seen.append(line)
-        if f"recorder: matched {topic} publishers=1" in line:
+        chunk = os.read(fd, 65536)
+        assert chunk, f"recorder exited: {seen.decode(errors='replace')}"
+        seen += chunk
+        if needle in seen:
             return
-    raise AssertionError(f"recorder never matched {topic}: {''.join(seen)}")
+    raise AssertionError(f"recorder never matched {topic}: {seen.decode(errors='replace')}")
 
 
 def publish_states(node, pub, count, recorder):
