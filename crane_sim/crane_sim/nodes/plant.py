@@ -30,9 +30,10 @@ from collections import deque
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from crane_leveling.executors import make_executor
 from crane_leveling.realtime import FIFO_PRIORITY, RealtimeSection
 from crane_leveling.stamps import ns_of
 from crane_sim.io import messages as m
@@ -186,7 +187,7 @@ class PlantNode(Node):
             self._on_controller_status,
             qos_for(tp.LEVELING_STATUS, volatile=True),
         )
-        self.executor_ = _make_executor()
+        self.executor_ = make_executor()  # the EventsExecutor where rclpy has it
         self.executor_.add_node(self)
         self.published = dict.fromkeys(self.pubs, 0)
         # one message object per per-sample topic, filled in place (cheaper than a new one)
@@ -460,16 +461,6 @@ class RealtimeTransport:
             "missed": self.missed_total,
             "late": self.late_total,
         }
-
-
-def _make_executor():
-    """rclpy's C++ EventsExecutor where available: about half the per-period round trip of
-    the SingleThreadedExecutor in lockstep (no wait set rebuilt in Python on every spin)."""
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:  # rclpy before Jazzy
-        return SingleThreadedExecutor()
-    return EventsExecutor()
 
 
 def _log_ms(name: str, values: list[float]) -> str:
