@@ -1014,20 +1014,27 @@ def run(
     return results
 
 
-def run_realtime_only(
-    quick: bool, out_json: Path | None, log: Callable[[str], None] = print
+#: the sections ``--section NAME`` runs alone: (quick, working directory) -> its figures
+SECTIONS: dict[str, Callable[[bool, Path], dict[str, Any]]] = {
+    "realtime": lambda quick, tmp: bench_realtime(tmp, quick),
+    "study": bench_study,
+}
+
+
+def run_section(
+    section: str, quick: bool, out_json: Path | None, log: Callable[[str], None] = print
 ) -> dict[str, Any]:
-    """``--section realtime``: the realtime section of ``run`` alone (a HIL check on a bench
-    machine, without the minutes of the rest); its JSON holds only that section."""
+    """``--section NAME``: that section of ``run`` alone (a HIL check on a bench machine,
+    the study throughput, without the minutes of the rest); its JSON holds only it."""
     results: dict[str, Any] = {
         "machine": {"cores": os.cpu_count(), "load_average_start": os.getloadavg()},
         "quick": quick,
-        "section": "realtime",
+        "section": section,
     }
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
-        log(f"bench: realtime graph ({3 if quick else 60} s) ...")
-        results["realtime"] = bench_realtime(Path(tmp_name), quick)
+        log(f"bench: {section} ...")
+        results[section] = SECTIONS[section](quick, Path(tmp_name))
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -1054,7 +1061,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", default=str(REPO / "bench.json"), help="output file")
     parser.add_argument(
         "--section",
-        choices=("all", "study", "realtime"),
+        choices=("all", *SECTIONS),
         default="all",
         help="run one section alone (study: the Dask study throughput; realtime: the 60 s "
         "realtime graph under load with the machine floor; the table then has only its "
@@ -1062,41 +1069,23 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     explicit_json = args.json if "--json" in (argv or sys.argv) else None
-    if args.section == "study":
-        return _study_section(args.quick, explicit_json)
     repeat = args.repeat or (1 if args.quick else 5)
     log = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
-    if args.section == "realtime":
+    if args.section != "all":
         out = Path(explicit_json) if explicit_json else None
-        results = run_realtime_only(args.quick, out, log)
+        results = run_section(args.section, args.quick, out, log)
+        ran = f"the {args.section} section"
     else:
         results = run(args.quick, repeat, Path(args.json), log=log)
+        ran = f"lockstep {len(results.get('lockstep', []))} run(s), realtime 1 run"
     print(results["table"])
     machine = results["machine"]
     print(
         f"\n{results['bench_wall_s']:.0f} s; "
         f"load average {machine['load_average_start'][0]:.2f} "
         f"at start, {machine['load_average_end'][0]:.2f} at end "
-        f"({machine['cores']} cores); lockstep {len(results.get('lockstep', []))} run(s), "
-        f"realtime 1 run; written {args.json if args.section == 'all' else explicit_json}"
-    )
-    return 0
-
-
-def _study_section(quick: bool, out_json: str | None) -> int:
-    """``--section study``: bench_study alone (as ``run`` calls it), its table rows."""
-    results: dict[str, Any] = {"machine": {"load_average_start": os.getloadavg()}}
-    with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
-        results["study"] = bench_study(quick, Path(tmp_name))
-    results["machine"]["load_average_end"] = os.getloadavg()
-    results["table"] = table(results)
-    if out_json is not None:
-        Path(out_json).write_text(json.dumps(results, indent=2, default=float))
-    print(results["table"])
-    load = results["machine"]
-    print(
-        f"\nload average {load['load_average_start'][0]:.2f} at start, "
-        f"{load['load_average_end'][0]:.2f} at end"
+        f"({machine['cores']} cores); {ran}; written "
+        f"{args.json if args.section == 'all' else explicit_json}"
     )
     return 0
 
