@@ -139,6 +139,7 @@ def unstable_mode(scenario: Any) -> str | None:
     import hashlib
     import os
 
+    from crane_sim.model.cache import cache_dir
     from crane_sim.model.parameters import LoadCase
 
     vehicle = scenario.vehicle
@@ -149,8 +150,6 @@ def unstable_mode(scenario: Any) -> str | None:
     )
     for source in ("stability.py", "equations.py", "dynamics.py", "parameters.py", "bodies.py"):
         key.update((model_dir / source).read_bytes())
-    from crane_sim.model.cache import cache_dir
-
     cache = cache_dir()
     entry = cache / f"stability_{key.hexdigest()[:20]}.json"
     try:

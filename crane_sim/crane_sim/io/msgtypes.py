@@ -100,10 +100,9 @@ def contract_types() -> ContractTypes:
     stores), else from the Kilted store (about 0.1 s to import, 0.1 s more to generate the
     definitions) and cached."""
     from crane_sim.io.topics import BY_NAME
-
-    key = _writer_key()
     from crane_sim.model.cache import cache_dir
 
+    key = _writer_key()
     cache = cache_dir()
     path = cache / f"msgtypes_{key}.json"
     try:

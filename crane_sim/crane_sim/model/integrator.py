@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from crane_sim.model import equations as model
 from crane_sim.model.arrays import ArrayLike, FloatArray
+from crane_sim.model.cache import cache_dir, compile_shared
 
 _HERE = Path(__file__).parent
 _MODEL_SOURCES = ("equations.py", "integrator.py", "bodies.py", "period_loop.c")
@@ -363,12 +364,6 @@ def _dense(
 _STATIC_NAME = model.STATIC_NAME
 
 
-def _cache_dir() -> Path:
-    from crane_sim.model.cache import cache_dir
-
-    return cache_dir()
-
-
 def model_key(h_g: float) -> str:
     """The cache key of the compiled model: its sources, the CasADi version and h_g."""
     digest = hashlib.sha256()
@@ -386,7 +381,7 @@ def _model_library(h_g: float) -> tuple[str, ctypes.CDLL, dict[str, Signature]] 
     if os.environ.get(CODEGEN_ENV, "1") == "0":
         return None
     key = model_key(h_g)
-    cache = _cache_dir()
+    cache = cache_dir()
     library, index = cache / f"crane_model_{key}.so", cache / f"crane_model_{key}.json"
     if library.exists() and index.exists():
         try:
@@ -434,8 +429,6 @@ def _compiled(
     About 5x faster than CasADi's virtual machine. Returns None (caller falls back
     to the virtual machine) when no C compiler works.
     """
-    from crane_sim.model.cache import compile_shared
-
     if shutil.which("gcc") is None:
         return None
     try:

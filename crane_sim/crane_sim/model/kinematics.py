@@ -38,6 +38,7 @@ import numpy as np
 
 from crane_sim.model import spline
 from crane_sim.model.arrays import ArrayLike, FloatArray
+from crane_sim.model.cache import cache_dir, compile_shared
 from crane_sim.model.dop853 import solve_dop853
 from crane_sim.model.motion import DRIVING_WHEELSETS, N_WHEELSETS, WheelsetMotion
 from crane_sim.model.speed import SpeedProfile
@@ -238,8 +239,6 @@ def _rhs_library() -> ctypes.CDLL | None:
         return None
     code = _RHS_SOURCE.read_bytes()
     digest = hashlib.sha256(code).hexdigest()[:16]
-    from crane_sim.model.cache import cache_dir, compile_shared
-
     library = cache_dir() / f"crane_kinematics_{digest}.so"
     if not library.exists():
         if shutil.which("gcc") is None:

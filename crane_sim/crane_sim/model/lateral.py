@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from crane_sim.model.cache import cache_dir, compile_shared
 from crane_sim.model.contact import ContactParameters, creep_coefficients
 from crane_sim.model.motion import DRIVING_WHEELSETS, WheelsetMotion
 from crane_sim.model.parameters import (
@@ -99,8 +100,6 @@ def _library() -> ctypes.CDLL:
     """``lateral_loop.c`` compiled (gcc -O2), cached by its hash like the period loop."""
     code = _SOURCE.read_bytes()
     digest = hashlib.sha256(code).hexdigest()[:16]
-    from crane_sim.model.cache import cache_dir, compile_shared
-
     library = cache_dir() / f"crane_lateral_{digest}.so"
     if not library.exists():
         if shutil.which("gcc") is None:
