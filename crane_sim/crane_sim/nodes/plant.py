@@ -253,8 +253,12 @@ class PlantNode(Node):
             self.published[spec.name] += 1
 
     def publish_sample(self, sample: PlantSample) -> None:
-        self.publish(sample.messages())
+        """The controller's input first, stamped as sent (the latency's start); state and
+        markers (the bigger part of the work) are built and published while the controller
+        computes the setpoint."""
+        self.publish(sample.sensor_messages())
         self.published_at.setdefault(sample.stamp.nanoseconds, time.monotonic())
+        self.publish(sample.record_messages())
 
     # -- start-up ---------------------------------------------------------------------
     def wait_for_graph(self) -> None:
@@ -333,12 +337,7 @@ class LockstepTransport:
         self.timeout = timeout
 
     def publish(self, sample: PlantSample) -> None:
-        # The controller's input first: state and markers (the bigger part of the work) are
-        # built and published while the controller computes the setpoint.
-        node = self.node
-        node.publish(sample.sensor_messages())
-        node.published_at.setdefault(sample.stamp.nanoseconds, time.monotonic())
-        node.publish(sample.record_messages())
+        self.node.publish_sample(sample)
 
     def command(self, sample: PlantSample) -> Command:
         stamp = sample.awaited
