@@ -98,3 +98,43 @@ def test_edge_values_equal_rosbags():
     with pytest.raises(KeyError):
         encoder.encode(tp.RUN_CONFIG.msgtype, {})
     assert np.frombuffer(encoder.encode(tp.CLOCK.msgtype, m.clock(stamp))[4:], "<i4")[0] == 1
+
+
+def test_rclpy_reads_what_the_plant_node_publishes(tmp_path, monkeypatch):
+    """The plant node publishes these bytes raw: rclpy's own deserializer (the subscriber's
+    side, C typesupport) must read every message of a run, markers included, to the values
+    rosbags (an independent CDR reader) reads."""
+    import importlib
+
+    from rclpy.serialization import deserialize_message
+    from test_msgs import as_plain
+
+    from crane_sim.io.msgtypes import typestore
+
+    encoded: list[tuple[str, bytes]] = []
+    encode = m.encode
+
+    def keep(msgtype, fields):
+        raw = encode(msgtype, fields)
+        encoded.append((msgtype, raw))
+        return raw
+
+    monkeypatch.setattr(m, "encode", keep)
+    run_offline(load_scenario(_creep_scenario(tmp_path)), tmp_path / "bag", leveling=True)
+    checked = set()
+    for msgtype, raw in encoded:
+        package, _, name = msgtype.split("/")
+        cls = getattr(importlib.import_module(f"{package}.msg"), name)
+        by_rclpy = as_plain(deserialize_message(raw, cls))
+        by_rosbags = as_plain(typestore().deserialize_cdr(raw, msgtype))
+        assert by_rclpy == by_rosbags, msgtype
+        checked.add(msgtype)
+    assert {
+        tp.CLOCK.msgtype,
+        tp.INCLINOMETER.msgtype,
+        tp.LINKAGE_ANGLE.msgtype,
+        tp.STATE.msgtype,
+        tp.MARKERS.msgtype,
+        tp.TRACK.msgtype,
+        tp.RUN_CONFIG.msgtype,
+    } <= checked

@@ -1,11 +1,11 @@
 """Plant and controller outputs -> message field values, in one place (ROS-free).
 
 Builders return nested dicts of plain values; :func:`encode` turns them into CDR bytes
-(offline mode, ``io.cdr``: what rosbags serializes), :func:`to_rosbags` into rosbags message
-objects and
-``crane_sim.rosutil.fill_rclpy`` into rclpy messages (nodes). Both therefore carry the same
-fields, stamps and frames. Stamps are integer nanoseconds (:class:`Stamp`) so that lockstep
-matching of ``sample_stamp`` is exact.
+(``io.cdr``: what rosbags serializes), which the offline bag stores and the plant node
+publishes as they are (rclpy's raw publish); :func:`to_rosbags` makes rosbags message objects
+of them. Offline and node runs therefore carry the same fields, stamps and frames. Stamps
+are integer nanoseconds (:class:`Stamp`) so that lockstep matching of ``sample_stamp`` is
+exact.
 """
 
 from __future__ import annotations

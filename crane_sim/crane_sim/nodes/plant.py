@@ -40,7 +40,7 @@ from crane_sim.io import messages as m
 from crane_sim.io import topics as tp
 from crane_sim.io.scenario import load_scenario
 from crane_sim.io.schema import ConfigError
-from crane_sim.nodes.ros import ReusedMessages, message_class, qos_for
+from crane_sim.nodes.ros import message_class, qos_for
 from crane_sim.sim.loop import (
     ClosedLoop,
     Command,
@@ -190,8 +190,6 @@ class PlantNode(Node):
         self.executor_ = make_executor()  # the EventsExecutor where rclpy has it
         self.executor_.add_node(self)
         self.published = dict.fromkeys(self.pubs, 0)
-        # one message object per per-sample topic, filled in place (cheaper than a new one)
-        self.messages = ReusedMessages((tp.CLOCK, tp.INCLINOMETER, tp.LINKAGE_ANGLE, tp.STATE))
         # sensor-to-setpoint latency: steady wall time (s) sample k went out / its setpoint came in
         self.published_at: dict[int, float] = {}
         self.setpoint_arrivals: dict[int, float] = {}
@@ -248,8 +246,11 @@ class PlantNode(Node):
 
     # -- publishing -------------------------------------------------------------------
     def publish(self, items) -> None:
+        """Publish (topic, fields) items as the CDR bytes ``io.messages.encode`` gives: the
+        bytes an offline bag stores, and a third of the CPU of filling rclpy messages (which
+        rclpy then converts to C and serializes)."""
         for spec, fields in items:
-            self.pubs[spec.name].publish(self.messages.convert(spec, fields))
+            self.pubs[spec.name].publish(m.encode(spec.msgtype, fields))
             self.published[spec.name] += 1
 
     def publish_sample(self, sample: PlantSample) -> None:
