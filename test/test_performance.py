@@ -59,7 +59,7 @@ def test_compiled_period_equals_python_loop():
     assert c.accepted > 1
 
 
-@pytest.mark.unit
+@pytest.mark.slow  # builds and compiles the model from scratch (about 12 s): not in test-fast
 def test_compiled_model_equals_casadi_and_is_cached_by_its_sources(tmp_path, monkeypatch):
     """The cached library's static forces, outputs and solids equal CasADi's virtual machine
     bit for bit (so a run that loads it instead of building the model is unchanged); the
