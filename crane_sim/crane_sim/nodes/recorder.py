@@ -21,7 +21,7 @@ import struct
 import sys
 import time
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -29,6 +29,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from crane_sim.io.bag import BagError, BagWriter, offered_qos
@@ -209,14 +210,16 @@ def clock_ns(raw: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-def spin_in_bursts(node: Node, pause: float = BURST_PAUSE_S) -> None:
-    """Spin ``node`` until shutdown, pausing ``pause`` s after each wake-up so that what
-    arrives meanwhile is taken in one go (the recorder is not on any loop's path: its
-    delay costs nothing, its CPU is the CPU the plant and controller lack)."""
+def spin_in_bursts(
+    node: Node, pause: float = BURST_PAUSE_S, stop: Callable[[], bool] = lambda: False
+) -> None:
+    """Spin ``node`` until shutdown or ``stop()``, pausing ``pause`` s after each wake-up so
+    that what arrives meanwhile is taken in one go (the recorder is not on any loop's path:
+    its delay costs nothing, its CPU is the CPU the plant and controller lack)."""
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        while node.context.ok():
+        while node.context.ok() and not stop():
             executor.spin_once(timeout_sec=0.1)
             time.sleep(pause)
     finally:
@@ -224,13 +227,18 @@ def spin_in_bursts(node: Node, pause: float = BURST_PAUSE_S) -> None:
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    # SIGTERM ends the spin like SIGINT does, so the bag is always closed.
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    # SIGINT and SIGTERM only end the spin: the last messages are taken and the bag closed
+    # while the context is still up (rclpy's own handler shuts it down first, so the final
+    # drain took from a shut-down context; once in eight bench runs the recorder died there
+    # with SIGSEGV), then rclpy shuts down.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stopping.append(signum))
     recorder = None
     try:
         recorder = Recorder()
-        spin_in_bursts(recorder)
+        spin_in_bursts(recorder, stop=lambda: bool(stopping))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except BagError as err:
