@@ -164,6 +164,8 @@ def test_bench_quick_prints_its_table_and_writes_json(tmp_path):
         "real-time factor",
         "speed-up over the paper method",
         "round trip per period",
+        "floor: transport alone",
+        "floor: + in-process work",
         "period jitter",
         "sensor-to-setpoint latency",
         "machine floor",
@@ -178,6 +180,10 @@ def test_bench_quick_prints_its_table_and_writes_json(tmp_path):
     assert data["offline"]["built_in"]["rhs_evaluations"] > 0
     assert data["offline"]["paper_method"]["method"] == "scipy-RK45"
     assert set(data["lockstep"][0]["peak_rss_mb"]) == {"plant", "controller", "recorder"}
+    floor = data["lockstep_floor"]
+    assert floor["work"]["plant_s"] > 0 and floor["with_work"]["plant_work_us"] > 0
+    assert floor["transport"]["all_matched"] and floor["transport"]["all_recorded"]
+    assert floor["with_work"]["all_matched"] and floor["with_work"]["all_recorded"]
     assert data["realtime"]["realtime"]["periods"] > 0
     assert data["realtime"]["machine_floor"]["wakeups"] > 0
     assert data["study"]["speedup"] > 0

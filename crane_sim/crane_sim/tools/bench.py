@@ -340,6 +340,80 @@ def bench_graph(
     return stats
 
 
+def measure_work(scenario_path: Path, warmup: int = 10) -> dict[str, Any]:
+    """The in-process work of one lockstep period: the plant (``ClosedLoop`` over the
+    scenario with a transport that only encodes every message of the sample and holds the
+    command: sample, messages, model step), s of wall per period, median after ``warmup``
+    periods; the leveling law (``crane_leveling.law``) on that run's sensor values, s per
+    call, median after ``warmup`` calls."""
+    import itertools
+
+    from crane_leveling.law import SensorSample, make_law
+    from crane_leveling.pairing import INCLINOMETER, LINKAGE
+    from crane_sim.io import messages as m
+    from crane_sim.io.scenario import load_scenario
+    from crane_sim.sim.loop import HOLD, ClosedLoop, Command, PlantSample, leveling_params
+
+    scenario = load_scenario(scenario_path)
+    starts: list[float] = []
+    sensors: list[SensorSample] = []
+
+    class EncodeOnly:
+        def publish(self, sample: PlantSample) -> None:
+            starts.append(time.perf_counter())
+            for spec, fields in sample.messages():
+                m.encode(spec.msgtype, fields)
+            if not (sample.readings[INCLINOMETER] and sample.readings[LINKAGE]):
+                return  # a dropped sensor message (faults): no sample for the law
+            incl, link = sample.readings[INCLINOMETER][0], sample.readings[LINKAGE][0]
+            sensors.append(
+                SensorSample(sample.stamp.seconds, incl.roll, incl.pitch, link.linkage_angle)
+            )
+
+        def command(self, sample: PlantSample) -> Command:
+            return HOLD
+
+    ClosedLoop(scenario, EncodeOnly()).run()
+    periods = [b - a for a, b in itertools.pairwise(starts)][warmup:]
+    law = make_law(leveling_params(scenario))
+    calls: list[float] = []
+    for sample in sensors:
+        start = time.perf_counter()
+        law.update(sample, sample.stamp)
+        calls.append(time.perf_counter() - start)
+    return {
+        "plant_s": statistics.median(periods),
+        "plant_periods": len(periods),
+        "law_s": statistics.median(calls[warmup:]),
+        "law_calls": len(calls[warmup:]),
+    }
+
+
+def bench_lockstep_floor(scenario_path: Path, directory: Path, quick: bool) -> dict[str, Any]:
+    """The lockstep floor (``tools.lockstep_floor``): the graph's per-period messages over
+    DDS with no model and no law (``transport``), and with the in-process work of
+    :func:`measure_work` as busy waits in the plant and the controller (``with_work``)."""
+    from crane_sim.tools.lockstep_floor import measure_floor
+
+    work = measure_work(scenario_path)
+    periods = 200 if quick else 1500
+    return {
+        "work": work,
+        "transport": measure_floor(periods, 0.0, 0.0, directory / "floor0"),
+        "with_work": measure_floor(periods, work["plant_s"], work["law_s"], directory / "floor1"),
+    }
+
+
+def bench_lockstep(quick: bool, directory: Path) -> dict[str, Any]:
+    """The lockstep graph (paper scenario, 1 run quick, else 3) and its floor:
+    ``{"lockstep": [runs], "lockstep_floor": figures}``."""
+    path = write_scenario(directory, "lockstep.yaml", duration=2.0 if quick else None)
+    runs = [
+        bench_graph(path, directory, "lockstep", f"lockstep{i}") for i in range(1 if quick else 3)
+    ]
+    return {"lockstep": runs, "lockstep_floor": bench_lockstep_floor(path, directory, quick)}
+
+
 # -- scaling ---------------------------------------------------------------------------------
 def bench_track_length(directory: Path, repeats_list: list[int]) -> list[dict[str, float]]:
     """Offline (leveling off) start-up and loop time (s) of the paper track repeated
@@ -774,6 +848,28 @@ def table(results: dict[str, Any]) -> str:
                 None,
             )
         )
+    floor = results.get("lockstep_floor")
+    if floor:
+        work, bare, loaded = floor["work"], floor["transport"], floor["with_work"]
+        for what, f in (
+            ("floor: transport alone (rclpy + Fast DDS)", bare),
+            (
+                f"floor: + in-process work (plant {1e6 * work['plant_s']:.0f} us, "
+                f"law {1e6 * work['law_s']:.0f} us per period)",
+                loaded,
+            ),
+        ):
+            ok = "" if f["all_matched"] and f["all_recorded"] else ", NOT ALL MATCHED/RECORDED"
+            rows.append(
+                (
+                    "lockstep graph",
+                    f"{what}: ms/period p50 / mean",
+                    f"{f['ms_per_period_p50']:.2f} / {f['ms_per_period_mean']:.2f} ms "
+                    f"({f['rtf']:.0f}x, {f['periods']} periods{ok})",
+                    "",
+                    None,
+                )
+            )
     rt = results.get("realtime")
     if rt:
         r = rt["realtime"]
@@ -996,11 +1092,8 @@ def run(
         results["offline"] = offline
         log("bench: offline run with bag ...")
         results["offline_bag"] = bench_offline_bag(paper_path, tmp, duration)
-        log("bench: lockstep graph ...")
-        results["lockstep"] = [
-            bench_graph(paper_path, tmp, "lockstep", f"lockstep{i}")
-            for i in range(1 if quick else 3)
-        ]
+        log("bench: lockstep graph and its floor ...")
+        results.update(bench_lockstep(quick, tmp))
         log(f"bench: realtime graph ({3 if quick else 60} s) ...")
         results["realtime"] = bench_realtime(tmp, quick)
         log("bench: scaling ...")
@@ -1014,10 +1107,12 @@ def run(
     return results
 
 
-#: the sections ``--section NAME`` runs alone: (quick, working directory) -> its figures
+#: the sections ``--section NAME`` runs alone: (quick, working directory) -> its results
+#: (bench.json keys and their figures)
 SECTIONS: dict[str, Callable[[bool, Path], dict[str, Any]]] = {
-    "realtime": lambda quick, tmp: bench_realtime(tmp, quick),
-    "study": bench_study,
+    "lockstep": bench_lockstep,
+    "realtime": lambda quick, tmp: {"realtime": bench_realtime(tmp, quick)},
+    "study": lambda quick, tmp: {"study": bench_study(quick, tmp)},
 }
 
 
@@ -1034,7 +1129,7 @@ def run_section(
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
         log(f"bench: {section} ...")
-        results[section] = SECTIONS[section](quick, Path(tmp_name))
+        results.update(SECTIONS[section](quick, Path(tmp_name)))
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -1064,7 +1159,8 @@ def main(argv: list[str] | None = None) -> int:
         choices=("all", *SECTIONS),
         default="all",
         help="run one section alone (study: the Dask study throughput; realtime: the 60 s "
-        "realtime graph under load with the machine floor; the table then has only its "
+        "realtime graph under load with the machine floor; lockstep: the 3 lockstep graph "
+        "runs and the lockstep floor; the table then has only its "
         "rows, and --json is written only when given explicitly)",
     )
     args = parser.parse_args(argv)
