@@ -15,7 +15,10 @@ Sections (paper scenario unless said otherwise; leveling as in the scenario, i.e
 * offline with bag: ``run_offline`` (what ``crane-sim run --mode offline`` does) in a child
   process: in-loop wall time, bag size and write rate, peak RSS of the process.
 * lockstep graph: plant, controller and recorder over DDS; real-time factor of the loop and
-  per-period round trip (sensor publication to setpoint receipt in the plant) p50/p99.
+  per-period round trip (sensor publication to setpoint receipt in the plant) p50/p99; beside
+  it the lockstep floor (``tools.lockstep_floor``: the graph's messages over DDS with no
+  model and no law, then with the in-process work per period measured here as busy waits:
+  ms per period, the ceiling of the loop's rtf; ``--section lockstep`` runs this alone).
 * realtime graph: 60 s scenario (the paper track's sequence repeated) paced by the wall
   clock, under a second process loading one core; period-start jitter (lag behind the due
   time) and sensor-to-setpoint latency p50/p99/max, missed periods; beside it the machine
