@@ -75,7 +75,8 @@ demo: setup
 	@$(ENV) python -m crane_sim.tools.demo
 
 # 80 offline variants (speed x radius x leveling x load) on one Dask worker per core:
-# about 100 s on 2 cores; re-running resumes. Not part of `make demo` (it takes minutes).
+# 20 s on 2 idle cores, 100 s on a loaded machine; re-running resumes. Not part of
+# `make demo` (80 more runs than its four).
 study: setup
 	@$(ENV) crane-sim study config/studies/envelope.yaml --out out/envelope
 

@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"demo: bags under {out} (rosbag2, storage mcap: `ros2 bag info DIR`)")
     print(
-        "demo: not run here (it takes minutes): `make study`, the dQ/Q0 envelope over speed, "
+        "demo: not run here (20 s to minutes): `make study`, the dQ/Q0 envelope over speed, "
         "radius, leveling and load (config/studies/envelope.yaml -> out/envelope)"
     )
     return 0
