@@ -12,7 +12,6 @@ Usable as a script to measure a checkout: ``python test/readme_path.py REPO WORK
 
 from __future__ import annotations
 
-import os
 import re
 import shlex
 import subprocess
@@ -58,19 +57,14 @@ def run_readme_path(
 
     ``order``: executable names to start in this order instead of the README's (measuring an
     old README whose order loses the start of the run)."""
-    from crane_sim.nodes.graph import stop
+    from crane_sim.nodes.graph import node_env, stop
 
     workdir.mkdir(parents=True, exist_ok=True)
     for name in ("config", "crane_leveling"):
         link = workdir / name
         if not link.exists():
             link.symlink_to(repo / name)
-    env = dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(domain),
-        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-        PYTHONUNBUFFERED="1",
-    )
+    env = node_env(domain)
     procs: list[tuple[str, subprocess.Popen, Path]] = []
     bag = None
     try:

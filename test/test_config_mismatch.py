@@ -15,7 +15,7 @@ import pytest
 from crane_sim.analysis.config import controller_check
 from crane_sim.cli.main import main
 from crane_sim.io.bag import read_messages
-from crane_sim.nodes.graph import DomainLease, start_node, stop
+from crane_sim.nodes.graph import DomainLease, node_env, start_node, stop
 from crane_sim.sim.config_monitor import ConfigurationMonitor, Expected
 
 REPO = Path(__file__).resolve().parents[1]
@@ -60,12 +60,7 @@ def wrong_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("mismatch")
     scenario = short_scenario(tmp, 8.0, speed_kmh=65.0)
     with DomainLease() as lease:
-        env = dict(
-            os.environ,
-            ROS_DOMAIN_ID=str(lease.domain),
-            ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-            PYTHONUNBUFFERED="1",
-        )
+        env = node_env(lease.domain)
         recorder = start_node(
             "recorder",
             "crane_sim.nodes.recorder",

@@ -7,7 +7,6 @@ controller's QoS helper, below.)
 """
 
 import json
-import os
 import threading
 import time
 from pathlib import Path
@@ -21,7 +20,7 @@ from crane_msgs import contract
 from crane_sim.cli.main import main
 from crane_sim.io.bag import read_messages
 from crane_sim.io.scenario import load_scenario
-from crane_sim.nodes.graph import DomainLease, run_graph, start_node, stop
+from crane_sim.nodes.graph import DomainLease, node_env, run_graph, start_node, stop
 from crane_sim.sim.loop import run_offline
 
 pytestmark = pytest.mark.graph
@@ -50,12 +49,7 @@ def test_live_endpoints_are_the_contracts(tmp_path):
 
     scenario = short_scenario(tmp_path, duration=1.0)
     with DomainLease() as lease:
-        env = dict(
-            os.environ,
-            ROS_DOMAIN_ID=str(lease.domain),
-            ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-            PYTHONUNBUFFERED="1",
-        )
+        env = node_env(lease.domain)
         params_file = REPO / "crane_leveling" / "config" / "ns1600a.params.yaml"
         # wait_subscribers 5: the plant stays in start-up with every endpoint created.
         procs = [

@@ -28,6 +28,17 @@ class GraphError(RuntimeError):
     """A node failed; the message says which and why (one line)."""
 
 
+def node_env(domain: int) -> dict[str, str]:
+    """The environment of a graph's node processes: this one's, on ROS domain ``domain``,
+    discovery limited to this machine, output unbuffered (logs complete at a crash)."""
+    return dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONUNBUFFERED="1",
+    )
+
+
 class DomainLease:
     """Reserve a ROS domain id for this process tree (released on close)."""
 
@@ -192,12 +203,7 @@ def run_graph(
     remap = None if ns == tp.DEFAULT_NAMESPACE else ns
     procs: list[NodeProcess] = []
     with DomainLease() if domain is None else _GivenDomain(domain) as lease:
-        env = dict(
-            os.environ,
-            ROS_DOMAIN_ID=str(lease.domain),
-            ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-            PYTHONUNBUFFERED="1",
-        )
+        env = node_env(lease.domain)
         try:
             recorder = start_node(
                 "recorder",

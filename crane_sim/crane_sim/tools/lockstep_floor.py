@@ -25,7 +25,6 @@ import argparse
 import contextlib
 import json
 import math
-import os
 import statistics
 import struct
 import subprocess
@@ -290,7 +289,7 @@ def measure_floor(
     (every period got the setpoint of its sample, no other) and ``all_recorded`` (the
     recorder got every message of every period). ValueError (one line) for bad arguments;
     ``nodes.graph.GraphError`` naming the role that failed."""
-    from crane_sim.nodes.graph import DomainLease, GraphError, stop
+    from crane_sim.nodes.graph import DomainLease, GraphError, node_env, stop
 
     if not isinstance(periods, int) or periods < 1:
         raise ValueError(f"lockstep floor: periods must be an integer >= 1 (got {periods!r})")
@@ -306,12 +305,7 @@ def measure_floor(
     module = [sys.executable, "-m", "crane_sim.tools.lockstep_floor"]
     procs: dict[str, subprocess.Popen[bytes]] = {}
     with DomainLease() as lease:
-        env = dict(
-            os.environ,
-            ROS_DOMAIN_ID=str(lease.domain),
-            ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-            PYTHONUNBUFFERED="1",
-        )
+        env = node_env(lease.domain)
 
         def start(role: str, *args: str) -> None:
             with (
