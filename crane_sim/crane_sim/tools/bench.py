@@ -1102,6 +1102,12 @@ def run(
         log("bench: scaling ...")
         results["track_length"] = bench_track_length(tmp, [1, 2] if quick else [1, 2, 4])
         results["study"] = bench_study(quick, tmp)
+    return _finish(results, started, out_json)
+
+
+def _finish(results: dict[str, Any], started: float, out_json: Path | None) -> dict[str, Any]:
+    """The bench's wall time, the load at its end and the table into ``results``; written to
+    ``out_json`` when given."""
     results["bench_wall_s"] = time.perf_counter() - started
     results["machine"]["load_average_end"] = os.getloadavg()
     results["table"] = table(results)
@@ -1133,12 +1139,7 @@ def run_section(
     with tempfile.TemporaryDirectory(prefix="crane_bench_") as tmp_name:
         log(f"bench: {section} ...")
         results.update(SECTIONS[section](quick, Path(tmp_name)))
-    results["bench_wall_s"] = time.perf_counter() - started
-    results["machine"]["load_average_end"] = os.getloadavg()
-    results["table"] = table(results)
-    if out_json is not None:
-        out_json.write_text(json.dumps(results, indent=2, default=float))
-    return results
+    return _finish(results, started, out_json)
 
 
 def main(argv: list[str] | None = None) -> int:
