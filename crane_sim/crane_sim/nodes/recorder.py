@@ -226,19 +226,27 @@ def spin_in_bursts(
         executor.remove_node(node)
 
 
+def stop_on_signals() -> Callable[[], bool]:
+    """From now on SIGINT and SIGTERM only set a flag; the returned ``stop()`` (for
+    :func:`spin_in_bursts`) says whether one came. For a process that initialised rclpy
+    with ``SignalHandlerOptions.NO``, so that its last takes run on a live context."""
+    stopping: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stopping.append(signum))
+    return lambda: bool(stopping)
+
+
 def main(args=None) -> int:
     # SIGINT and SIGTERM only end the spin: the last messages are taken and the bag closed
     # while the context is still up (rclpy's own handler shuts it down first, so the final
     # drain took from a shut-down context; once in eight bench runs the recorder died there
     # with SIGSEGV), then rclpy shuts down.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stopping.append(signum))
+    stop = stop_on_signals()
     recorder = None
     try:
         recorder = Recorder()
-        spin_in_bursts(recorder, stop=lambda: bool(stopping))
+        spin_in_bursts(recorder, stop=stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except BagError as err:

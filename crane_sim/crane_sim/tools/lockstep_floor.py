@@ -240,7 +240,7 @@ def run_recorder() -> dict[str, int]:
     from rclpy.executors import ExternalShutdownException
     from rclpy.subscription import Subscription
 
-    from crane_sim.nodes.recorder import spin_in_bursts
+    from crane_sim.nodes.recorder import spin_in_bursts, stop_on_signals
     from crane_sim.nodes.ros import message_class, qos_for
 
     node = _node("recorder", sim_time=True)
@@ -269,8 +269,9 @@ def run_recorder() -> dict[str, int]:
             ),
         )
         subs.append((spec.name, sub))
+    # as nodes.recorder: SIGINT ends the spin, the last drain runs before rclpy shuts down
     with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
-        spin_in_bursts(node)
+        spin_in_bursts(node, stop=stop_on_signals())
     drain()
     return counts
 
@@ -394,8 +395,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init()
+    # the recorder role handles SIGINT itself (run_recorder), as nodes.recorder does
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO if args.role == "recorder" else None)
     try:
         if args.role == "plant":
             print(json.dumps(run_plant(args.sample, args.periods, args.work_s)), flush=True)
