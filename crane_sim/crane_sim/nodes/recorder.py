@@ -255,8 +255,12 @@ def main(args=None) -> int:
     finally:
         if recorder is not None:
             recorder.close()
-            recorder.destroy_node()
+        # the context down before the node is destroyed, the order the recorder always
+        # tore down in (rclpy's handler used to shut down first): destroying the node on a
+        # live context once hung for over 15 s, with a second graph in the domain
         rclpy.try_shutdown()
+        if recorder is not None:
+            recorder.destroy_node()
     return 0
 
 
