@@ -208,16 +208,11 @@ def test_a_lockstep_live_run_says_live_on_once_a_viewer_gets_in(tmp_path, foxglo
             for _s, _c, m in make_reader(stream).iter_messages(topics=["/crane/state"])
         }
     theirs = [(int(m["logTime"]), base64.b64decode(m["data"])) for m in result["messages"]]
-    # every sample up to the bag's last is in it with the viewers' bytes. Past it, a sample a
-    # viewer got may be missing: rclpy's SIGINT handler shuts the plant's context down at
-    # once, so a reliable sample still in transit to the recorder is not sent again (seen
-    # once in four fresh-clone runs on a loaded host, 2026-12-24: the viewer's last sample);
-    # the fix (the plant's own signal flag, then wait_for_all_acked) is left, docs/graph.md
-    last = max(in_bag)
-    assert any(stamp in in_bag for stamp, _ in theirs + ours)
+    # every sample a viewer got is in the bag with the viewers' bytes, the last ones too:
+    # the interrupted plant waits for the recorder's acks before it exits (before that
+    # wait, one loaded fresh-clone run in four lost the viewer's last sample, 2026-12-24)
     for stamp, payload in theirs + ours:
-        if stamp <= last:
-            assert in_bag.get(stamp) == payload, stamp
+        assert in_bag.get(stamp) == payload, stamp
 
 
 def _free_port() -> int:

@@ -88,6 +88,12 @@ def wait_for_samples(
     time.sleep(3.0)
 
 
+def plant_published_states(log: Path) -> int:
+    """How many /crane/state samples the plant says it published (its last log line)."""
+    line = [l for l in log.read_text().splitlines() if l.startswith("plant: published")][-1]
+    return int(re.search(r"(?:^|[ /,])state=(\d+)", line.removeprefix("plant: published"))[1])
+
+
 def state_count(bag: Path) -> int:
     """/crane/state messages in the bag, counted by the mcap library from the file itself."""
     from mcap.reader import make_reader
@@ -210,6 +216,11 @@ def test_a_signal_to_the_run_or_its_group_closes_the_bag_and_ends_its_nodes(
     assert (out / "metadata.yaml").is_file()
     assert state_count(out) > 10
     assert json.loads((out / "plant_report.json").read_text())["interrupted"] is True
+    if mode != "offline":
+        # every sample the plant published is in the bag, the last ones too: the plant
+        # waits for the recorder's acks before it exits (rclpy's handler, which shut its
+        # context down at once, lost the last sample in one loaded run in four)
+        assert plant_published_states(tmp_path / "bag.logs" / "plant.log") == state_count(out)
     # the nodes were stopped and reaped before the command exited: none is left
     assert still_running(run) == set()
     assert run_processes(tmp_path) == {}

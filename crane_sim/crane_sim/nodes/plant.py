@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import signal
 import sys
 import time
 from collections import deque
@@ -42,8 +43,10 @@ from typing import NamedTuple
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from crane_leveling.cdr import CdrError, read_cylinder_setpoint, read_leveling_status
 from crane_leveling.executors import make_executor
@@ -789,12 +792,17 @@ class CanNodeTransport:
         if self.closed:
             return
         self.closed = True
-        # interrupted (SIGINT shut the context down): no last answer to wait for, and
-        # nothing can be published any more; the NMT stop still goes out on the bus
+        # interrupted: no last answer to wait for (the controller was stopped with the
+        # plant); the NMT stop still goes out on the bus, and its frames to the bag
         live = rclpy.ok()
-        # (the context may also go down while this runs: rclpy's SIGINT handler is not
-        # synchronous with Python's; a publish then raises RCLError, and the rest is moot)
-        if live and self.side.error is None and "silent" not in self.can.conditions:
+        # (RCLError: the context went down under a publish, e.g. an external shutdown; the
+        # rest is moot)
+        if (
+            live
+            and not SIGNALLED
+            and self.side.error is None
+            and "silent" not in self.can.conditions
+        ):
             with contextlib.suppress(RCLError):
                 self.can.finish(1.0)  # s wall: a loaded host may delay the last answer
         self.side.close()  # NMT stop, then off the bus
@@ -811,15 +819,52 @@ def _log_ms(name: str, values: list[float]) -> str:
 
 
 def _interrupted(node: PlantNode | None) -> int:
-    """Exit code 130 for an interrupt, with the report of the periods run and one line."""
+    """Exit code 130 for an interrupt, with the report of the periods run and one line,
+    once the recorder has what was published."""
+    if node is not None and rclpy.ok():
+        _wait_for_acks(node)
     if node is not None and node.start_time is not None:
         node.make_report(interrupted=True)
         print(f"plant: interrupted at t = {node.plant.time:.3f} s", file=sys.stderr, flush=True)
     return 130
 
 
+#: the signals that interrupted the plant (SIGINT, SIGTERM), in order; empty until one comes
+SIGNALLED: list[int] = []
+#: s the interrupted plant waits for its reliable subscribers (the recorder) to acknowledge
+#: what it published; they ack from their middleware threads, in well under a period
+ACK_WAIT_S = 1.0
+
+
+def _interrupt_on_signals(signum: int, _frame: object) -> None:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the loop, as Ctrl-C does, while the
+    context stays up (rclpy is initialised with ``SignalHandlerOptions.NO``): rclpy's own
+    handler shut it down at once, and a reliable sample still on its way to the recorder
+    was not sent again (one fresh-clone run in four, 2026-12-24). A second signal takes its
+    default action and kills the plant at once."""
+    SIGNALLED.append(signum)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    raise KeyboardInterrupt
+
+
+def _wait_for_acks(node: Node, timeout_s: float = ACK_WAIT_S) -> None:
+    """Until every reliable subscriber has acknowledged every message published, or
+    ``timeout_s`` (a subscriber gone without a goodbye)."""
+    end = time.monotonic() + timeout_s
+    for publisher in node.publishers:
+        remaining = end - time.monotonic()
+        if remaining <= 0:
+            return
+        with contextlib.suppress(RCLError):  # the context went down after all
+            publisher.wait_for_all_acked(Duration(seconds=remaining))
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    # Python's handlers for SIGINT and SIGTERM, not rclpy's: see _interrupt_on_signals
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt_on_signals)
     node = None
     code = 0
     try:
@@ -838,12 +883,11 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         code = _interrupted(node)
     except (RCLError, RuntimeError):
-        # SIGINT while Python ignores it (a script's background job): rclpy's own handler
-        # shut the context down under a publish; or SIGINT's KeyboardInterrupt raised while
-        # pybind11 converted spin_once's arguments, which it reports as a RuntimeError
-        # ("Unable to convert call argument"). With the context shut down either is an
-        # interrupt, not a node failure.
-        if rclpy.ok():
+        # the interrupt's KeyboardInterrupt raised while pybind11 converted spin_once's
+        # arguments, which it reports as a RuntimeError ("Unable to convert call
+        # argument"); or an external shutdown under a publish: an interrupt either way,
+        # not a node failure
+        if rclpy.ok() and not SIGNALLED:
             raise
         code = _interrupted(node)
     except (ConfigError, LiveError) as err:
