@@ -83,8 +83,8 @@ def bench_lockstep_floor(scenario_path: Path, directory: Path, quick: bool) -> d
 def bench_lockstep(quick: bool, directory: Path) -> dict[str, Any]:
     """The lockstep graph (paper scenario, 1 run quick, else 3), its floor, and the lockstep
     graph with the controller on the CAN bus (crane-sim's loopback bus, the reference
-    can_controller; 1 run quick, else 3): ``{"lockstep": [runs], "lockstep_floor": figures,
-    "can_lockstep": [runs]}``."""
+    can_controller; 1 run quick, else 3) with its floor: ``{"lockstep": [runs],
+    "lockstep_floor": figures, "can_lockstep": [runs], "can_lockstep_floor": figures}``."""
     path = write_scenario(directory, "lockstep.yaml", duration=2.0 if quick else None)
     runs = 1 if quick else 3
     lockstep = [bench_graph(path, directory, "lockstep", f"lockstep{i}") for i in range(runs)]
@@ -93,4 +93,24 @@ def bench_lockstep(quick: bool, directory: Path) -> dict[str, Any]:
         bench_graph(path, directory, "lockstep", f"can_lockstep{i}", link="can")
         for i in range(runs)
     ]
-    return {"lockstep": lockstep, "lockstep_floor": floor, "can_lockstep": can}
+    can_floor = bench_can_floor(floor["work"], directory, quick)
+    return {
+        "lockstep": lockstep,
+        "lockstep_floor": floor,
+        "can_lockstep": can,
+        "can_lockstep_floor": can_floor,
+    }
+
+
+def bench_can_floor(work: dict[str, Any], directory: Path, quick: bool) -> dict[str, Any]:
+    """The CAN lockstep's floor (``tools.lockstep_floor``, link "can"): the CAN graph's
+    frames over the loopback bus and its messages to the recorder over DDS, with no model and
+    no law (``transport``), and with the in-process work ``work`` of :func:`measure_work`
+    (``with_work``)."""
+    periods = 200 if quick else 1500
+    return {
+        "transport": measure_floor(periods, 0.0, 0.0, directory / "canfloor0", link="can"),
+        "with_work": measure_floor(
+            periods, work["plant_s"], work["law_s"], directory / "canfloor1", link="can"
+        ),
+    }

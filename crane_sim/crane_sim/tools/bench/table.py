@@ -281,17 +281,43 @@ def table(results: dict[str, Any]) -> str:
             )
         )
     can = results.get("can_lockstep")
+    can_floor = results.get("can_lockstep_floor")
     if can:
         rtf = statistics.median(r["rtf"] for r in can)
+        beside = (
+            f"; floor {can_floor['with_work']['rtf']:.0f}x with the work, "
+            f"{can_floor['transport']['rtf']:.0f}x transport alone, this run"
+            if can_floor
+            else "; no CAN floor measured"
+        )
         rows.append(
             (
                 "CAN lockstep graph",
-                f"loop real-time factor (median of {len(can)}; no CAN floor measured)",
+                f"loop real-time factor (median of {len(can)}{beside})",
                 f"{rtf:.1f}x",
                 f"{TARGETS['can_lockstep_rtf']:.0f}x",
                 rtf >= TARGETS["can_lockstep_rtf"],
             )
         )
+    if can_floor:
+        for what, f in (
+            (
+                "CAN floor: transport alone (loopback bus + Fast DDS to the recorder)",
+                can_floor["transport"],
+            ),
+            ("CAN floor: + the same in-process work", can_floor["with_work"]),
+        ):
+            ok = "" if f["all_matched"] and f["all_recorded"] else ", NOT ALL MATCHED/RECORDED"
+            rows.append(
+                (
+                    "CAN lockstep graph",
+                    f"{what}: ms/period p50 / mean",
+                    f"{f['ms_per_period_p50']:.2f} / {f['ms_per_period_mean']:.2f} ms "
+                    f"({f['rtf']:.0f}x, {f['periods']} periods{ok})",
+                    "",
+                    None,
+                )
+            )
     if floor:
         work, bare, loaded = floor["work"], floor["transport"], floor["with_work"]
         for what, f in (
