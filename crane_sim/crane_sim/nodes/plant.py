@@ -38,6 +38,7 @@ import signal
 import sys
 import time
 from collections import deque
+from collections.abc import Iterator
 from typing import NamedTuple
 
 import rclpy
@@ -385,12 +386,13 @@ class PlantNode(Node):
         rclpy then converts to C and serializes)."""
         live = self.live
         stamp = self._now_ns() if live is not None else 0
-        for spec, fields in items:
-            raw = m.encode(spec.msgtype, fields)
-            self.pubs[spec.name].publish(raw)
-            self.published[spec.name] += 1
-            if live is not None:
-                live.write(spec.resolve(self.get_namespace()), stamp, raw)
+        with interrupts_held():  # a message out is a message counted (the report's counts)
+            for spec, fields in items:
+                raw = m.encode(spec.msgtype, fields)
+                self.pubs[spec.name].publish(raw)
+                self.published[spec.name] += 1
+                if live is not None:
+                    live.write(spec.resolve(self.get_namespace()), stamp, raw)
 
     def publish_sample(self, sample: PlantSample) -> None:
         """The controller's input first, stamped as sent (the latency's start); state and
@@ -721,9 +723,10 @@ class CanNodeTransport:
     def publish_frames(self) -> None:
         """The frames logged since the last call, on can_frames, stamped with the sample (as
         CDR bytes: filling an rclpy message per frame cost more than the frame's whole trip)."""
-        for frame in self.side.take_frames():
-            self.frames_pub.publish(m.can_frame_cdr(self.stamp, self.frame_id, frame))
-            self.node.published[tp.CAN_FRAMES.name] += 1
+        with interrupts_held():
+            for frame in self.side.take_frames():
+                self.frames_pub.publish(m.can_frame_cdr(self.stamp, self.frame_id, frame))
+                self.node.published[tp.CAN_FRAMES.name] += 1
 
     def wait_for_graph(self) -> None:
         """The recorder on the DDS side, then the unit's heartbeat, NMT start, operational."""
@@ -836,15 +839,38 @@ SIGNALLED: list[int] = []
 ACK_WAIT_S = 1.0
 
 
+#: [depth of interrupts_held sections, an interrupt came inside one]
+_HELD = [0, False]
+
+
+@contextlib.contextmanager
+def interrupts_held() -> Iterator[None]:
+    """A section the interrupt of :func:`_interrupt_on_signals` does not cut: it is raised
+    when the section ends (a message published and not counted made the plant's report one
+    short of the bag: two loaded fresh-clone runs, 2026-12-25)."""
+    _HELD[0] += 1
+    try:
+        yield
+    finally:
+        _HELD[0] -= 1
+    if _HELD[1] and not _HELD[0]:
+        _HELD[1] = False
+        raise KeyboardInterrupt
+
+
 def _interrupt_on_signals(signum: int, _frame: object) -> None:
     """SIGINT and SIGTERM raise KeyboardInterrupt in the loop, as Ctrl-C does, while the
     context stays up (rclpy is initialised with ``SignalHandlerOptions.NO``): rclpy's own
     handler shut it down at once, and a reliable sample still on its way to the recorder
-    was not sent again (one fresh-clone run in four, 2026-12-24). A second signal takes its
+    was not sent again (one fresh-clone run in four, 2026-12-24). Inside
+    :func:`interrupts_held` it is raised at the section's end. A second signal takes its
     default action and kills the plant at once."""
     SIGNALLED.append(signum)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_DFL)
+    if _HELD[0]:
+        _HELD[1] = True
+        return
     raise KeyboardInterrupt
 
 
