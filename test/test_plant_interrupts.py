@@ -29,18 +29,36 @@ def plant_handlers(monkeypatch):
             signal.signal(sig, handler)
 
 
+def _held_section(sig: int, done: list[str]) -> None:
+    """A held section during which ``sig`` comes; ``done``: what ran, in order."""
+    with plant.interrupts_held():
+        os.kill(os.getpid(), sig)  # delivered to this, the main, thread at once
+        done.append("published")
+        done.append("counted")
+    done.append("after the section")
+
+
+def _signal_then_go_on(sig: int, done: list[str]) -> None:
+    os.kill(os.getpid(), sig)
+    done.append("went on")
+
+
+def _nested_sections(done: list[str]) -> None:
+    with plant.interrupts_held():
+        with plant.interrupts_held():
+            os.kill(os.getpid(), signal.SIGINT)
+            done.append("inner")
+        done.append("outer")
+
+
 @pytest.mark.unit
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
 def test_an_interrupt_inside_a_held_section_waits_for_its_end(plant_handlers, sig):
-    done = []
+    done: list[str] = []
     with pytest.raises(KeyboardInterrupt):
-        with plant.interrupts_held():
-            os.kill(os.getpid(), sig)  # delivered to this, the main, thread at once
-            done.append("published")
-            done.append("counted")
-        done.append("after the section")
+        _held_section(sig, done)
     assert done == ["published", "counted"]
-    assert plant.SIGNALLED == [sig]
+    assert [sig] == plant.SIGNALLED
     # the first signal restored the default actions: a second one kills the plant at once
     assert signal.getsignal(signal.SIGINT) == signal.SIG_DFL
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
@@ -48,22 +66,17 @@ def test_an_interrupt_inside_a_held_section_waits_for_its_end(plant_handlers, si
 
 @pytest.mark.unit
 def test_an_interrupt_outside_a_section_is_raised_at_once(plant_handlers):
-    done = []
+    done: list[str] = []
     with pytest.raises(KeyboardInterrupt):
-        os.kill(os.getpid(), signal.SIGTERM)
-        done.append("went on")
+        _signal_then_go_on(signal.SIGTERM, done)
     assert done == []
-    assert plant.SIGNALLED == [signal.SIGTERM]
+    assert [signal.SIGTERM] == plant.SIGNALLED
 
 
 @pytest.mark.unit
 def test_nested_sections_raise_once_at_the_outermost_end(plant_handlers):
-    done = []
+    done: list[str] = []
     with pytest.raises(KeyboardInterrupt):
-        with plant.interrupts_held():
-            with plant.interrupts_held():
-                os.kill(os.getpid(), signal.SIGINT)
-                done.append("inner")
-            done.append("outer")
+        _nested_sections(done)
     assert done == ["inner", "outer"]
     assert plant._HELD == [0, False]
