@@ -323,15 +323,23 @@ def run_plant_can(sample_file: Path, periods: int, work_s: float, channel: str) 
 
 def run_can_unit(channel: str, work_s: float) -> None:
     """The CAN unit role, until SIGINT (module docstring)."""
+    import signal
+    import threading
+
     import can
 
     from crane_sim.can.bus import open_bus
 
     sync_id, _incl, enc_id, setpoint_id, heartbeat_id = _can_ids()
+    # SIGINT and SIGTERM only end the loop: a KeyboardInterrupt inside python-can-remote's
+    # recv left its client unable to shut down (the bench's stop waited 10 s, then SIGTERM)
+    stopping: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stopping.append(signum))
     bus = open_bus("remote", channel)
     try:
         counter, synced, beat = 0, False, 0.0
-        while True:
+        while not stopping:
             msg = bus.recv(timeout=0.1)
             if not synced and time.monotonic() - beat >= 0.1:
                 bus.send(can.Message(arbitration_id=heartbeat_id, data=b"\x05"))  # operational
@@ -345,7 +353,9 @@ def run_can_unit(channel: str, work_s: float) -> None:
                 data = bytes(7) + bytes([counter])
                 bus.send(can.Message(arbitration_id=setpoint_id, data=data, is_extended_id=False))
     finally:
-        bus.shutdown()
+        closing = threading.Thread(target=bus.shutdown, daemon=True)
+        closing.start()
+        closing.join(timeout=2.0)  # a client that cannot close does not hold the bench
 
 
 def run_controller(sample_file: Path, work_s: float) -> None:
