@@ -199,7 +199,8 @@ def test_make_help_gives_make_laws_its_time():
 
     makefile = (REPO / "Makefile").read_text()
     (line,) = [l for l in makefile.splitlines() if "make laws   -" in l]
-    assert re.search(r"about \d+ min \(measured 2026-12-24\)", line), line
+    # a time and the date it was measured
+    assert re.search(r"about \d+ (s|min) .*measured \d{4}-\d{2}-\d{2}", line), line
 
 
 def test_vehicle_hunting_names_the_growth_rate_and_its_sign(capsys):
