@@ -80,6 +80,32 @@ def _busy(seconds: float) -> None:
         pass
 
 
+#: which of PLANT_TOPICS carry the sample's stamp (decided once, not in the timed loop)
+_SAMPLE_STAMPED = tuple(spec in STAMPED for spec in PLANT_TOPICS)
+
+
+def _publish_sample(publishers: list[Any], raw: list[bytearray], stamp: int) -> None:
+    """One period's PLANT_TOPICS messages (``raw``, in that order) out on ``publishers``, the
+    stamped ones' header stamp (or clock) set to ``stamp`` (ns) in place."""
+    for pub, buf, stamped in zip(publishers, raw, _SAMPLE_STAMPED):
+        if stamped:
+            struct.pack_into("<iI", buf, 4, *divmod(stamp, 1_000_000_000))
+        pub.publish(bytes(buf))
+
+
+def _loop_figures(walls: list[float], ts: float, matched: int, other: int) -> dict[str, Any]:
+    """The plant role's figures of its timed periods (``walls``, s each; ``ts`` s)."""
+    mean = statistics.fmean(walls)
+    return {
+        "ms_per_period_p50": 1e3 * statistics.median(walls),
+        "ms_per_period_mean": 1e3 * mean,
+        "rtf": ts / mean,
+        "ts_s": ts,
+        "setpoints_matched": matched,
+        "setpoints_other": other,
+    }
+
+
 def write_sample(scenario_path: Path, out: Path) -> Path:
     """The CDR bytes of one closed-loop sample (``SAMPLE_PERIOD``) of the scenario and of the
     in-process controller's answer to it, with ts, as JSON (hex) at ``out``."""
@@ -181,16 +207,12 @@ def run_plant(
     while time.monotonic() < settle:
         executor.spin_once(timeout_sec=0.02)
     ts_ns = round(sample["ts"] * 1e9)
-    stamped = [s in STAMPED for s in PLANT_TOPICS]
     matched = other = 0
     walls: list[float] = []
     for k in range(WARMUP_PERIODS + periods):
         start = time.perf_counter()
         stamp = sample["stamp_ns"] + k * ts_ns
-        for pub, buf, patch in zip(pubs, raw, stamped):
-            if patch:
-                struct.pack_into("<iI", buf, 4, *divmod(stamp, 1_000_000_000))
-            pub.publish(bytes(buf))
+        _publish_sample(pubs, raw, stamp)
         deadline = time.monotonic() + 10.0
         while True:
             while setpoints and setpoints[0] != stamp:
@@ -209,30 +231,15 @@ def run_plant(
     settle = time.monotonic() + 0.2  # the last status
     while time.monotonic() < settle:
         executor.spin_once(timeout_sec=0.02)
-    mean = statistics.fmean(walls)
     sizes = {s.name: len(b) for s, b in zip(PLANT_TOPICS, raw)}
     sizes.update(
         (s.name, len(bytes.fromhex(sample["messages"][s.name]))) for s in CONTROLLER_TOPICS
     )
     return {
-        "ms_per_period_p50": 1e3 * statistics.median(walls),
-        "ms_per_period_mean": 1e3 * mean,
-        "rtf": sample["ts"] / mean,
-        "ts_s": sample["ts"],
-        "setpoints_matched": matched,
-        "setpoints_other": other,
+        **_loop_figures(walls, sample["ts"], matched, other),
         "statuses": statuses[0],
         "message_bytes": sizes,
     }
-
-
-def _frame_message(stamp_ns: int, can_id: int, data: bytes, sent: bool) -> bytes:
-    """/crane/can_frames' CDR bytes of one frame, as the plant node logs it."""
-    from crane_sim.can.plant_side import Frame
-    from crane_sim.io import messages as m
-
-    frame = Frame(time.monotonic(), can_id, data, sent)
-    return m.can_frame_cdr(m.Stamp(stamp_ns), "loopback", frame)
 
 
 def run_plant_can(sample_file: Path, periods: int, work_s: float, channel: str) -> dict[str, Any]:
@@ -241,6 +248,8 @@ def run_plant_can(sample_file: Path, periods: int, work_s: float, channel: str) 
 
     from crane_leveling.executors import make_executor
     from crane_sim.can.bus import open_bus
+    from crane_sim.can.plant_side import Frame
+    from crane_sim.io import messages as m
     from crane_sim.nodes.ros import message_class, qos_for
 
     sync_id, incl_id, enc_id, setpoint_id, heartbeat_id = _can_ids()
@@ -270,16 +279,13 @@ def run_plant_can(sample_file: Path, periods: int, work_s: float, channel: str) 
             executor.spin_once(timeout_sec=0.02)
             bus.recv(timeout=0.0)  # the heartbeats sent meanwhile
         ts_ns = round(sample["ts"] * 1e9)
-        stamped = [s in STAMPED for s in PLANT_TOPICS]
+        sample_pubs = [pubs[s.name] for s in PLANT_TOPICS]
         matched = other = 0
         walls: list[float] = []
         for k in range(WARMUP_PERIODS + periods):
             start = time.perf_counter()
             stamp = sample["stamp_ns"] + k * ts_ns
-            for spec, buf, patch in zip(PLANT_TOPICS, raw, stamped):
-                if patch:
-                    struct.pack_into("<iI", buf, 4, *divmod(stamp, 1_000_000_000))
-                pubs[spec.name].publish(bytes(buf))
+            _publish_sample(sample_pubs, raw, stamp)
             counter = k % 240 + 1
             frames = [
                 (sync_id, bytes([counter])),
@@ -301,45 +307,38 @@ def run_plant_can(sample_file: Path, periods: int, work_s: float, channel: str) 
             frames.append((setpoint_id, bytes(msg.data)))
             struct.pack_into("<iI", setpoint_raw, 4, *divmod(stamp + ts_ns, 1_000_000_000))
             pubs[tp.CYLINDER_SETPOINT.name].publish(bytes(setpoint_raw))
-            for i, (can_id, data) in enumerate(frames):
-                pubs[tp.CAN_FRAMES.name].publish(_frame_message(stamp, can_id, data, i < 3))
+            for i, (can_id, data) in enumerate(frames):  # as the plant node logs each frame
+                frame = Frame(time.monotonic(), can_id, data, transmitted=i < 3)
+                pubs[tp.CAN_FRAMES.name].publish(m.can_frame_cdr(m.Stamp(stamp), "loopback", frame))
             executor.spin_once(timeout_sec=0.0)
             _busy(work_s)
             if k >= WARMUP_PERIODS:
                 walls.append(time.perf_counter() - start)
     finally:
         bus.shutdown()
-    mean = statistics.fmean(walls)
     return {
-        "ms_per_period_p50": 1e3 * statistics.median(walls),
-        "ms_per_period_mean": 1e3 * mean,
-        "rtf": sample["ts"] / mean,
-        "ts_s": sample["ts"],
-        "setpoints_matched": matched,
-        "setpoints_other": other,
+        **_loop_figures(walls, sample["ts"], matched, other),
         "frames_per_period": CAN_FRAMES_PER_PERIOD,
     }
 
 
 def run_can_unit(channel: str, work_s: float) -> None:
     """The CAN unit role, until SIGINT (module docstring)."""
-    import signal
     import threading
 
     import can
 
     from crane_sim.can.bus import open_bus
+    from crane_sim.nodes.recorder import stop_on_signals
 
     sync_id, _incl, enc_id, setpoint_id, heartbeat_id = _can_ids()
     # SIGINT and SIGTERM only end the loop: a KeyboardInterrupt inside python-can-remote's
     # recv left its client unable to shut down (the bench's stop waited 10 s, then SIGTERM)
-    stopping: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stopping.append(signum))
+    stop = stop_on_signals()
     bus = open_bus("remote", channel)
     try:
         counter, synced, beat = 0, False, 0.0
-        while not stopping:
+        while not stop():
             msg = bus.recv(timeout=0.1)
             if not synced and time.monotonic() - beat >= 0.1:
                 bus.send(can.Message(arbitration_id=heartbeat_id, data=b"\x05"))  # operational

@@ -36,6 +36,27 @@ def _met(ok: bool | None) -> str:
     return "-" if ok is None else ("yes" if ok else "NO")
 
 
+def _floor_beside(floor: dict[str, Any]) -> str:
+    """What a lockstep row says of its floor (``bench_lockstep``'s floor figures)."""
+    return (
+        f"; floor {floor['with_work']['rtf']:.0f}x with the work, "
+        f"{floor['transport']['rtf']:.0f}x transport alone, this run"
+    )
+
+
+def _floor_row(section: str, what: str, f: dict[str, Any]) -> tuple[str, str, str, str, None]:
+    """A lockstep floor's row (``tools.lockstep_floor.measure_floor``'s figures ``f``)."""
+    ok = "" if f["all_matched"] and f["all_recorded"] else ", NOT ALL MATCHED/RECORDED"
+    return (
+        section,
+        f"{what}: ms/period p50 / mean",
+        f"{f['ms_per_period_p50']:.2f} / {f['ms_per_period_mean']:.2f} ms "
+        f"({f['rtf']:.0f}x, {f['periods']} periods{ok})",
+        "",
+        None,
+    )
+
+
 def table(results: dict[str, Any]) -> str:
     """The benchmark table (section, metric, value, target, met) of ``run``'s results."""
     rows: list[tuple[str, str, str, str, bool | None]] = []  # section, metric, value, target, met
@@ -233,12 +254,7 @@ def table(results: dict[str, Any]) -> str:
     floor = results.get("lockstep_floor")
     if lock:
         rtf = statistics.median(r["rtf"] for r in lock)
-        beside = (
-            f"; floor {floor['with_work']['rtf']:.0f}x with the work, "
-            f"{floor['transport']['rtf']:.0f}x transport alone, this run"
-            if floor
-            else ""
-        )
+        beside = _floor_beside(floor) if floor else ""
         rows.append(
             (
                 "lockstep graph",
@@ -284,12 +300,7 @@ def table(results: dict[str, Any]) -> str:
     can_floor = results.get("can_lockstep_floor")
     if can:
         rtf = statistics.median(r["rtf"] for r in can)
-        beside = (
-            f"; floor {can_floor['with_work']['rtf']:.0f}x with the work, "
-            f"{can_floor['transport']['rtf']:.0f}x transport alone, this run"
-            if can_floor
-            else "; no CAN floor measured"
-        )
+        beside = _floor_beside(can_floor) if can_floor else "; no CAN floor measured"
         rows.append(
             (
                 "CAN lockstep graph",
@@ -307,17 +318,7 @@ def table(results: dict[str, Any]) -> str:
             ),
             ("CAN floor: + the same in-process work", can_floor["with_work"]),
         ):
-            ok = "" if f["all_matched"] and f["all_recorded"] else ", NOT ALL MATCHED/RECORDED"
-            rows.append(
-                (
-                    "CAN lockstep graph",
-                    f"{what}: ms/period p50 / mean",
-                    f"{f['ms_per_period_p50']:.2f} / {f['ms_per_period_mean']:.2f} ms "
-                    f"({f['rtf']:.0f}x, {f['periods']} periods{ok})",
-                    "",
-                    None,
-                )
-            )
+            rows.append(_floor_row("CAN lockstep graph", what, f))
     if floor:
         work, bare, loaded = floor["work"], floor["transport"], floor["with_work"]
         for what, f in (
@@ -333,17 +334,7 @@ def table(results: dict[str, Any]) -> str:
                 loaded,
             ),
         ):
-            ok = "" if f["all_matched"] and f["all_recorded"] else ", NOT ALL MATCHED/RECORDED"
-            rows.append(
-                (
-                    "lockstep graph",
-                    f"{what}: ms/period p50 / mean",
-                    f"{f['ms_per_period_p50']:.2f} / {f['ms_per_period_mean']:.2f} ms "
-                    f"({f['rtf']:.0f}x, {f['periods']} periods{ok})",
-                    "",
-                    None,
-                )
-            )
+            rows.append(_floor_row("lockstep graph", what, f))
     rt = results.get("realtime")
     if rt:
         r = rt["realtime"]
