@@ -12,6 +12,7 @@ import shutil
 
 import pytest
 import yaml
+from mcap.reader import make_reader
 
 from crane_sim.io import msgtypes
 from crane_sim.io import topics as tp
@@ -206,6 +207,28 @@ def test_a_latched_message_is_on_disk_at_once(tmp_path):
         ("/crane/config", 2),
     ]
     bag.close()
+
+
+def test_a_periodic_transient_local_message_waits_for_its_chunk(tmp_path):
+    """The setpoint and the leveling status are transient-local too, but sent every period
+    (a history of 100): their messages fill a chunk as the state does, and do not close one
+    each (that made two chunks a period, and a chunk index growing without bound)."""
+    spec = tp.BY_NAME["/crane/cylinder_setpoint"]
+    assert spec.durability == "transient_local" and spec.depth > 1
+    bag = BagWriter(tmp_path / "bag", chunk_bytes=1 << 20)
+    for k in range(50):
+        bag.write("/crane/state", 2 * k, b"\x00" * 64)
+        bag.write("/crane/cylinder_setpoint", 2 * k + 1, b"\x00\x01\x00\x00" + b"setpoint")
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    shutil.copyfile(tmp_path / "bag" / "bag.mcap", killed / "killed.mcap")
+    _schemas, _channels, salvaged, complete = salvage_records(killed / "killed.mcap")
+    assert not complete
+    assert salvaged == []  # all 100 messages still in the open chunk
+    bag.close()
+    with open(tmp_path / "bag" / "bag.mcap", "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) == 1
 
 
 def test_closed_chunks_are_on_disk_before_close(tmp_path):

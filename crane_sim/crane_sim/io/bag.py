@@ -156,7 +156,9 @@ class BagWriter:
         self._connections: dict[str, int] = {}  # topic -> channel id
         self._topics: list[tuple[str, str, list[Qos], str]] = []  # topic, type, qos, hash
         self._counts_by_id: dict[int, int] = {}
-        self._latched: set[int] = set()  # channel ids of the contract's transient-local topics
+        # channel ids of the contract's latched topics: transient-local with a history of one,
+        # the topics sent once (config, track, controller config)
+        self._latched: set[int] = set()
         self.counts: dict[str, int] = {}
         self._min_stamp = 2**63 - 1
         self._max_stamp = 0
@@ -183,7 +185,11 @@ class BagWriter:
         )
         self._topics.append((topic, msgtype, profiles, rihs01))
         self._connections[topic] = channel_id
-        if spec is not None and spec.durability == "transient_local":
+        if spec is not None and spec.durability == "transient_local" and spec.depth == 1:
+            # not the periodic transient-local topics (setpoint, leveling status, /rosout:
+            # a history of 100 or more): a chunk closed for each of their messages made
+            # thousands of tiny chunks and grew the writer's chunk index by 2 MiB a simulated
+            # minute (make soak, 2026-12-25)
             self._latched.add(channel_id)
         self._counts_by_id[channel_id] = 0
         self.counts[topic] = 0
